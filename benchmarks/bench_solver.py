@@ -109,6 +109,7 @@ def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
         "c10": material[0], "c01": material[1], "bulk": material[2],
         "g_relax": material[3] if g_relax is None else g_relax,
         "decay": material[4], "half_decay": material[5],
+        "flow_exponent": material[7], "dt_over_tau": material[8],
     }  # fmt: skip
     names = inspect.signature(element_module.element_forces.py_func).parameters
     return [scalars[n] if n in scalars else arrays[n].copy() for n in names]

@@ -30,6 +30,19 @@ def test_time_step_convergence(name: str) -> None:
     assert abs(halved.hic15 / default.hic15 - 1.0) < 0.0125
 
 
+def test_time_step_convergence_with_the_power_law_branch() -> None:
+    """The power-law dashpot takes its relaxation time from the previous step's overstress
+    (first order in dt): halving the step must still move the peak by less than 0.5 %."""
+    params = preset(
+        "adult", skin_relaxation_modulus_pa=6.567e7, skin_relaxation_time_s=2.481e-4,
+        skin_flow_exponent=6.0,
+    )  # fmt: skip
+    default = cached_drop(params, CERTIFICATION, 1.0)
+    halved = cached_drop(params, CERTIFICATION, 0.5)
+    assert abs(halved.peak_g / default.peak_g - 1.0) < 0.005
+    assert abs(halved.hic15 / default.hic15 - 1.0) < 0.0125
+
+
 def test_time_step_convergence_order() -> None:
     """Observed order of the peak error against dt / 8: a log-log least-squares slope over the
     step scales 1, 1/2, 1/4. The scheme is second order; contact onset inside a step and the

@@ -23,7 +23,7 @@ from headform.element import (
     hourglass_stiffness,
     reference_quantities,
 )
-from headform.material import uniaxial_nominal_stress_incompressible
+from headform.material import FLOW_REFERENCE_STRESS_PA, uniaxial_nominal_stress_incompressible
 from headform.mesh import build_skin_mesh
 
 C10 = 6.0e4
@@ -71,6 +71,8 @@ class Elements:
         g_relax: float = 0.0,
         decay: float = 1.0,
         half_decay: float = 1.0,
+        flow_exponent: float = 1.0,
+        dt_over_tau: float = 0.0,
     ) -> tuple[np.ndarray, float, float, float, float]:
         """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J)."""
         f = np.zeros_like(x)
@@ -78,7 +80,8 @@ class Elements:
             "x": x, "v": np.zeros_like(x) if v is None else v, "conn": self.hexes,
             "bbar": self.bbar, "gamma": self.gamma, "vol0": self.vol0, "k_hg": self.k_hg,
             "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
-            "half_decay": half_decay, "f": f, **self.state,
+            "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
+            "f": f, **self.state,
         }  # fmt: skip
         w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
         return f, w, e_hg, w_visc, j_min
@@ -359,3 +362,60 @@ def test_maxwell_branch_relaxes_at_held_strain() -> None:
     loads = np.array(loads)
     assert loads[0] == pytest.approx(g1 * 0.01 * math.exp(-0.5 * dt / relax), rel=1e-3)
     np.testing.assert_allclose(loads[1:] / loads[:-1], decay, rtol=1e-12)
+
+
+def test_power_law_branch_relaxation_rate_follows_the_overstress() -> None:
+    """Held step shear with flow exponent m: each step multiplies the overstress by
+    exp(-dt/tau0 (|h|/S_ref)^(m-1)), |h| the overstress of the step before (Frobenius norm)."""
+    cube = unit_cube()
+    g1, tau0, dt, m, gamma = 5.0e8, 1e-3, 1e-5, 4.0, 0.004
+    f_grad = np.eye(3)
+    f_grad[0, 1] = gamma
+    x = UNIT_CUBE @ f_grad.T
+    half = math.exp(-0.5 * dt / tau0)  # the first step's increment uses the inputs (|h| = 0)
+    loads = []
+    for _ in range(4):
+        f = cube.forces(
+            x, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=1.0, half_decay=half,
+            flow_exponent=m, dt_over_tau=dt / tau0,
+        )[0]  # fmt: skip
+        loads.append(-f[FACE_X2, 0].sum())
+    # overstress after step 1: h = G1 (Cbar - I) (no decay at |h| = 0: e_half = 1) with
+    # Cbar_01 = g, Cbar_11 - 1 = g^2
+    h_norm = g1 * math.sqrt(2.0 * gamma**2 + gamma**4)
+    assert h_norm / FLOW_REFERENCE_STRESS_PA == pytest.approx(2.83, rel=1e-2)
+    assert loads[0] == pytest.approx(g1 * gamma, rel=1e-3)
+    expected = math.exp(-dt / tau0 * (h_norm / FLOW_REFERENCE_STRESS_PA) ** (m - 1.0))
+    assert loads[1] / loads[0] == pytest.approx(expected, rel=1e-9)
+    # the rate falls with the overstress: the next ratio is closer to 1
+    assert loads[1] / loads[0] < loads[2] / loads[1] < loads[3] / loads[2] < 1.0
+
+
+@pytest.mark.parametrize("m", [1.0, 4.0])
+def test_power_law_branch_steady_overstress_grows_as_rate_to_the_one_over_m(m: float) -> None:
+    """Steady shear flow of the branch alone: G1 g' = h / tau(|h|), so the steady shear stress
+    h01 = (G1 g' tau0 S^(m-1) / 2^((m-1)/2))^(1/m) (|h| = sqrt(2) h01 at small strain) grows as
+    rate^(1/m): ten times the rate gives 10^(1/m) times the stress (10 for the linear branch)."""
+    g1, tau0 = 1.0e8, 1.0e-5
+    stresses = []
+    for rate in (10.0, 100.0):
+        cube = unit_cube()
+        steady = (g1 * rate * tau0 * FLOW_REFERENCE_STRESS_PA ** (m - 1.0)
+                  / 2.0 ** (0.5 * (m - 1.0))) ** (1.0 / m)  # fmt: skip
+        strain_scale = steady / g1  # shear at which the overstress saturates (<= 5e-3)
+        dt = strain_scale / rate / 400.0
+        decay = math.exp(-dt / tau0)
+        n = 4000  # 10 saturation strains
+        for k in range(1, n + 1):
+            f_grad = np.eye(3)
+            f_grad[0, 1] = rate * k * dt
+            f = cube.forces(
+                UNIT_CUBE @ f_grad.T, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=decay,
+                half_decay=math.sqrt(decay), flow_exponent=m, dt_over_tau=dt / tau0,
+            )[0]  # fmt: skip
+        stress = -f[FACE_X2, 0].sum()
+        # finite shear (<= 0.05) and the explicit rate: measured within 0.25 %; bound 1 %
+        assert stress == pytest.approx(steady, rel=1e-2)
+        stresses.append(stress)
+    # measured within 0.2 %
+    assert stresses[1] / stresses[0] == pytest.approx(10.0 ** (1.0 / m), rel=5e-3)

@@ -32,6 +32,11 @@ UNDAMPED = {"skin_relaxation_modulus_pa": 0.0}
 # an explicit viscoelastic branch of the calibrated magnitude (ten times the elastic shear
 # modulus, relaxing in 0.5 ms), independent of the calibration itself
 DAMPED = {"skin_relaxation_modulus_pa": 1.0e7, "skin_relaxation_time_s": 5.0e-4}
+# the power-law dashpot at the constants the flow-exponent study calibrates for m = 6
+POWER_LAW = {
+    "skin_relaxation_modulus_pa": 6.567e7, "skin_relaxation_time_s": 2.481e-4,
+    "skin_flow_exponent": 6.0,
+}  # fmt: skip
 ENERGY_COLUMNS = (itg.H_KIN, itg.H_INT, itg.H_HG, itg.H_CONT, itg.H_VISC, itg.H_FRIC)
 
 
@@ -88,6 +93,15 @@ def test_energy_balance_with_the_viscoelastic_branch(friction: float) -> None:
     assert h[-1, itg.H_VISC] > 0.3 * h[0, itg.H_KIN]  # a strongly damped drop
     assert r.rebound_m_per_s < 0.6 * VERTICAL.speed_m_per_s
     assert r.energy_error < 0.01
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.41])
+def test_energy_balance_with_the_power_law_branch(friction: float) -> None:
+    """The power-law dashpot changes only the decay of the overstress, not how its work is
+    integrated: the balance closes as tightly (measured 6.6e-4 at mu = 0.41)."""
+    r = cached_drop(preset("adult", friction_coefficient=friction, **POWER_LAW), VERTICAL)
+    assert r.history[-1, itg.H_VISC] > 0.3 * r.history[0, itg.H_KIN]
+    assert r.energy_error < 2e-3
 
 
 def test_damping_does_not_spoil_the_energy_balance() -> None:
@@ -174,6 +188,7 @@ def test_summary_fields() -> None:
         ({"skin_bulk_modulus_pa": math.inf}, "skin_bulk_modulus_pa"),
         ({"skin_c10_pa": -1.1e6, "skin_c01_pa": 1.1e6}, "skin_c10_pa"),
         ({"friction_coefficient": -0.1}, "friction_coefficient"),
+        ({"skin_flow_exponent": 0.5}, "skin_flow_exponent"),
         ({"mesh_level": 0}, "mesh_level"),
         ({"headform": "robot"}, "headform"),
     ],

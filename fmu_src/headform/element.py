@@ -25,7 +25,7 @@ import math
 import numba as nb
 import numpy as np
 
-from headform.material import mooney_rivlin_kirchhoff
+from headform.material import FLOW_REFERENCE_STRESS_PA, mooney_rivlin_kirchhoff
 
 FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """fastmath flags without 'nnan'/'ninf', so NaN checks survive optimisation."""
@@ -138,6 +138,8 @@ def element_forces(
     g_relax: float,
     decay: float,
     half_decay: float,
+    flow_exponent: float,
+    dt_over_tau: float,
     overstress: np.ndarray,
     cbar_prev: np.ndarray,
     pv_prev: np.ndarray,
@@ -148,7 +150,10 @@ def element_forces(
 
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
     exp(-dt/2tau)``) updates its per-element overstress ``overstress`` (ne, 6: 00 11 22 01 12 02)
-    from the change of the isochoric right Cauchy-Green tensor since ``cbar_prev`` (ne, 6).
+    from the change of the isochoric right Cauchy-Green tensor since ``cbar_prev`` (ne, 6). With
+    ``flow_exponent`` m != 1 the relaxation time depends on the overstress (power-law flow, see
+    :mod:`headform.material`): ``decay`` and ``half_decay`` are then recomputed per element from
+    ``dt_over_tau = dt / tau0`` and the overstress of the previous step.
     ``pv_prev`` and ``f_prev`` (ne, 9) keep the branch's first Piola-Kirchhoff stress and the
     deformation gradient of the previous step, so that the branch's work over the step that just
     ended is exact to second order. Returns (strain energy J, hourglass energy J, that work J,
@@ -189,13 +194,28 @@ def element_forces(
             c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
             c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
             # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 (Cbar - Cbar_old)
-            hg = half_decay * g_relax
-            h00 = decay * overstress[e, 0] + hg * (c00 - cbar_prev[e, 0])
-            h11 = decay * overstress[e, 1] + hg * (c11 - cbar_prev[e, 1])
-            h22 = decay * overstress[e, 2] + hg * (c22 - cbar_prev[e, 2])
-            h01 = decay * overstress[e, 3] + hg * (c01_ - cbar_prev[e, 3])
-            h12 = decay * overstress[e, 4] + hg * (c12_ - cbar_prev[e, 4])
-            h02 = decay * overstress[e, 5] + hg * (c02_ - cbar_prev[e, 5])
+            e_decay = decay
+            e_half = half_decay
+            if flow_exponent != 1.0:
+                # power-law flow: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1)
+                s2 = (
+                    overstress[e, 0] ** 2 + overstress[e, 1] ** 2 + overstress[e, 2] ** 2
+                    + 2.0 * (overstress[e, 3] ** 2 + overstress[e, 4] ** 2
+                             + overstress[e, 5] ** 2)
+                )  # fmt: skip
+                e_decay = 1.0
+                if s2 > 0.0:
+                    ratio2 = s2 * (1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA))
+                    rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(ratio2))
+                    e_decay = math.exp(-rate)
+                e_half = math.sqrt(e_decay)
+            hg = e_half * g_relax
+            h00 = e_decay * overstress[e, 0] + hg * (c00 - cbar_prev[e, 0])
+            h11 = e_decay * overstress[e, 1] + hg * (c11 - cbar_prev[e, 1])
+            h22 = e_decay * overstress[e, 2] + hg * (c22 - cbar_prev[e, 2])
+            h01 = e_decay * overstress[e, 3] + hg * (c01_ - cbar_prev[e, 3])
+            h12 = e_decay * overstress[e, 4] + hg * (c12_ - cbar_prev[e, 4])
+            h02 = e_decay * overstress[e, 5] + hg * (c02_ - cbar_prev[e, 5])
             overstress[e, 0] = h00
             overstress[e, 1] = h11
             overstress[e, 2] = h22

@@ -86,7 +86,8 @@ def run_steps(
 ) -> int:
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
-    ``material`` = (C10, C01, K, G1, exp(-dt/tau), exp(-dt/2tau), mu_friction).
+    ``material`` = (C10, C01, K, G1, exp(-dt/tau), exp(-dt/2tau), mu_friction, flow exponent m,
+    dt/tau).
     ``rb_param`` = (mass, g, dt). Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
     ``acc[A_STATUS]`` set to 1 or 2).
@@ -98,6 +99,8 @@ def run_steps(
     decay = material[4]
     half_decay = material[5]
     mu = material[6]
+    flow_exponent = material[7]
+    dt_over_tau = material[8]
     m_rb = rb_param[R_MASS]
     g0 = rb_param[R_GRAV]
     dt = rb_param[R_DT]
@@ -135,6 +138,8 @@ def run_steps(
             g1,
             decay,
             half_decay,
+            flow_exponent,
+            dt_over_tau,
             overstress,
             cbar_prev,
             pv_prev,

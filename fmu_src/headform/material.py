@@ -10,15 +10,28 @@ with I1bar, I2bar the invariants of the isochoric left Cauchy-Green tensor
 
     tau = 2 dev[(C10 + C01 I1bar) bbar - C01 bbar^2] + K J (J - 1) I
 
-Damping and rate dependence come from one viscoelastic branch in parallel (a single-term Prony
-series, Simo 1987): shear modulus ``G1`` (``skin_relaxation_modulus_pa``) relaxing with time
-``tau`` (``skin_relaxation_time_s``). Its overstress ``h`` (second Piola-Kirchhoff) follows the
-recursive convolution ``h_n+1 = exp(-dt/tau) h_n + exp(-dt/2tau) G1 (Cbar_n+1 - Cbar_n)`` of the
-isochoric right Cauchy-Green tensor and adds ``dev(F h F^T)`` to the Kirchhoff stress. For
-impacts slow compared with ``tau`` it is a Kelvin-Voigt dashpot of viscosity ``eta = G1 tau``
-(Pa s); for fast ones an extra instantaneous shear stiffness ``G1``. The seed's MADYMO "general
-damping coefficient" (30,000 N s/m) has no material meaning; ``headform/data/README.md`` relates the
-two through the energy each dissipates in the certification drop.
+Damping and rate dependence come from one viscoelastic branch in parallel (a Maxwell branch in
+Simo's 1987 finite-strain form): shear modulus ``G1`` (``skin_relaxation_modulus_pa``) relaxing
+with time ``tau``. Its overstress ``h`` (second Piola-Kirchhoff) follows the recursive convolution
+``h_n+1 = exp(-dt/tau) h_n + exp(-dt/2tau) G1 (Cbar_n+1 - Cbar_n)`` of the isochoric right
+Cauchy-Green tensor and adds ``dev(F h F^T)`` to the Kirchhoff stress.
+
+The branch's dashpot is a power law (the viscous network of the Bergstrom-Boyce model of
+elastomers, without its stretch factor): the relaxation time falls with the overstress,
+
+    tau(|h|) = tau0 (S_ref / |h|)^(m - 1),   S_ref = 1 MPa (FLOW_REFERENCE_STRESS_PA)
+
+with ``tau0`` (``skin_relaxation_time_s``) the relaxation time at an overstress of 1 MPa and
+``m`` (``skin_flow_exponent``) the stress exponent. The flow rate ``|h| / tau`` grows as
+``|h|^m``, so under a steady strain rate the overstress grows only as ``rate^(1/m)``: m = 1 is
+the linear (Prony) branch, whose stiffening with rate makes the impact response harden with
+speed; m > 1 is the rate-thinning flow of filled rubbers and plasticised PVC. ``tau`` is taken
+from the overstress of the previous step (explicit, first order in dt; the dt-halving test
+bounds its error). For slow impacts at m = 1 the branch is a Kelvin-Voigt dashpot of viscosity
+``eta = G1 tau`` (Pa s); for fast ones an extra instantaneous shear stiffness ``G1``. The seed's
+MADYMO "general damping coefficient" (30,000 N s/m) has no material meaning;
+``headform/data/README.md`` relates the two through the energy each dissipates in the
+certification drop.
 """
 
 from __future__ import annotations
@@ -26,6 +39,9 @@ from __future__ import annotations
 import math
 
 import numba as nb
+
+FLOW_REFERENCE_STRESS_PA = 1.0e6
+"""Overstress at which the viscoelastic branch relaxes with ``skin_relaxation_time_s``."""
 
 
 @nb.njit(cache=True, inline="always")

@@ -53,7 +53,10 @@ class HeadformParams:
     skin_relaxation_modulus_pa: float = 1.2649e7
     """Calibrated once on the 376 mm adult lab drop (calibration.py, data/calibration.json)."""
     skin_relaxation_time_s: float = 4.434e-4
-    """Calibrated with skin_relaxation_modulus_pa."""
+    """Calibrated with skin_relaxation_modulus_pa; with skin_flow_exponent > 1 the relaxation time
+    at an overstress of 1 MPa (headform.material)."""
+    skin_flow_exponent: float = 1.0
+    """Stress exponent m of the branch's power-law dashpot (1 = linear Prony branch)."""
     friction_coefficient: float = 0.41
     mesh_level: int = 1
     hourglass_coefficient: float = 0.015
@@ -102,6 +105,7 @@ class HeadformParams:
         _check_range("skin_density_kg_per_m3", self.skin_density_kg_per_m3, 100.0, 5000.0)
         _check_range("skin_relaxation_modulus_pa", self.skin_relaxation_modulus_pa, 0.0, 1e8)
         _check_range("skin_relaxation_time_s", self.skin_relaxation_time_s, 1e-6, 10.0)
+        _check_range("skin_flow_exponent", self.skin_flow_exponent, 1.0, 20.0)
         _check_range("friction_coefficient", self.friction_coefficient, 0.0, 2.0)
         if not isinstance(self.mesh_level, int) or not 1 <= self.mesh_level <= 4:
             raise InvalidParameterError("mesh_level", self.mesh_level, "an integer 1..4")

@@ -243,6 +243,8 @@ class Simulation:
                     math.exp(-self.dt_s / p.skin_relaxation_time_s),
                     math.exp(-0.5 * self.dt_s / p.skin_relaxation_time_s),
                     p.friction_coefficient,
+                    p.skin_flow_exponent,
+                    self.dt_s / p.skin_relaxation_time_s,
                 ]
             ),  # fmt: skip
             "rb_inertia": rb.inertia_body_kg_m2,

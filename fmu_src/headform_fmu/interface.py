@@ -224,7 +224,13 @@ VARIABLES: tuple[Variable, ...] = (
         "skin_relaxation_time_s",
         "s",
         _HF.skin_relaxation_time_s,
-        "Relaxation time of the skin's viscoelastic branch",
+        "Relaxation time of the skin's viscoelastic branch (at 1 MPa overstress if m > 1)",
+    ),
+    _p(
+        "skin_flow_exponent",
+        "1",
+        _HF.skin_flow_exponent,
+        "Stress exponent m of the branch's power-law dashpot; 1 = linear (Prony) branch",
     ),
     _p(
         "friction_coefficient",
