@@ -39,14 +39,25 @@ def certification_targets() -> tuple[float, float, float]:
     raise LookupError("seed Table 5 has no 376 mm drop")
 
 
-def calibrate(start: tuple[float, float] = (3.0e6, 5.0e-4)) -> dict[str, object]:
-    """Fit (G1, tau) to the 376 mm drop; return the fitted values, residuals and evaluations."""
+def calibrate(
+    start: tuple[float, float] = (3.0e6, 5.0e-4),
+    g1_bounds_pa: tuple[float, float] = (1e5, 3e7),
+    **overrides: object,
+) -> dict[str, object]:
+    """Fit (G1, tau) to the 376 mm drop; return the fitted values, residuals and evaluations.
+
+    ``overrides`` are other adult parameters held fixed during the fit (e.g.
+    ``skin_flow_exponent``, ``mesh_level`` for the studies of ``examples/flow_exponent_study.py``);
+    none for the stored calibration.
+    """
     height, peak_target, hic_target = certification_targets()
     evaluations: list[dict[str, float]] = []
 
     def residual(z: np.ndarray) -> np.ndarray:
         g1, tau = math.exp(z[0]), math.exp(z[1])
-        params = preset("adult", skin_relaxation_modulus_pa=g1, skin_relaxation_time_s=tau)
+        params = preset(
+            "adult", skin_relaxation_modulus_pa=g1, skin_relaxation_time_s=tau, **overrides
+        )
         r = simulate_drop(params, DropConditions(drop_height_m=height))
         evaluations.append({"g1_pa": g1, "tau_s": tau, "peak_g": r.peak_g, "hic36": r.hic36})
         return np.array([r.peak_g / peak_target - 1.0, r.hic36 / hic_target - 1.0])
@@ -55,7 +66,7 @@ def calibrate(start: tuple[float, float] = (3.0e6, 5.0e-4)) -> dict[str, object]
     fit = least_squares(
         residual,
         z0,
-        bounds=(np.log([1e5, 2e-5]), np.log([3e7, 2e-2])),
+        bounds=(np.log([g1_bounds_pa[0], 2e-5]), np.log([g1_bounds_pa[1], 2e-2])),
         diff_step=0.02,
         x_scale=1.0,
         max_nfev=40,
@@ -67,6 +78,7 @@ def calibrate(start: tuple[float, float] = (3.0e6, 5.0e-4)) -> dict[str, object]
         "target_hic36": hic_target,
         "skin_relaxation_modulus_pa": g1,
         "skin_relaxation_time_s": tau,
+        "skin_flow_exponent": preset("adult", **overrides).skin_flow_exponent,
         "equivalent_viscosity_pa_s": g1 * tau,
         "residual_peak": float(fit.fun[0]),
         "residual_hic36": float(fit.fun[1]),

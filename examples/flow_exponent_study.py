@@ -1,0 +1,196 @@
+"""How the skin's speed dependence comes out: flow exponent of the viscoelastic branch, and mesh.
+
+``python examples/flow_exponent_study.py [OUT_DIR]`` (about 7 minutes on two cores) writes
+``study.json``, ``study.md`` and ``errors.png`` to ``OUT_DIR`` (default ``docs/flow_exponent``,
+``make plots`` regenerates it):
+
+1. For each stress exponent m of the branch's power-law dashpot (``skin_flow_exponent``; 1 is
+   the linear Prony branch of the default model) and each mesh level, the two constants of the
+   branch (G1, tau0) are fitted on the 376 mm adult laboratory drop alone, exactly as
+   ``python -m headform.calibration`` does for the default, and the 500, 880 and 950 mm drops
+   are predicted and compared with the seed's Table 5.
+2. The default model's peak at six drop heights on mesh levels 1 (the seed's 600 elements) and
+   2 (4800), which shows how large and how height-dependent the discretisation error of the
+   seed's mesh is.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from headform.calibration import calibrate
+from headform.params import DropConditions, preset
+from headform.seed_data import lab_drops
+from headform.solver import simulate_drop
+
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"
+MESH_HEIGHTS_M = (0.2, 0.3, 0.376, 0.5, 0.7, 0.95)
+STARTS = ((3.0e6, 5.0e-4), (3.0e7, 3.0e-4), (8.0e7, 1.5e-4))
+"""(G1 Pa, tau0 s) starting points of the fit; the best of the three is kept (the residual
+surface has more than one valley: for m = 1 on the seed's mesh the second start alone ends at
+-4.4 % peak against -0.9 % from the first)."""
+
+
+def calibrated_series(flow_exponent: float, mesh_level: int) -> dict[str, object]:
+    """Calibrate (G1, tau0) on the 376 mm drop at this exponent and mesh, predict Table 5."""
+    fixed = {"skin_flow_exponent": flow_exponent, "mesh_level": mesh_level}
+    fits = [calibrate(start=s, g1_bounds_pa=(1e5, 1e8), **fixed) for s in STARTS]
+    fit = min(fits, key=lambda f: f["residual_peak"] ** 2 + f["residual_hic36"] ** 2)
+    params = preset(
+        "adult",
+        skin_relaxation_modulus_pa=fit["skin_relaxation_modulus_pa"],
+        skin_relaxation_time_s=fit["skin_relaxation_time_s"],
+        **fixed,
+    )
+    rows = []
+    for drop in lab_drops():
+        r = simulate_drop(params, DropConditions(drop_height_m=drop.drop_height_m))
+        rows.append(
+            {
+                "drop_height_m": drop.drop_height_m,
+                "peak_g": r.peak_g,
+                "hic36": r.hic36,
+                "peak_error_pct": 100.0 * (r.peak_g / drop.lab_peak_g - 1.0),
+                "hic36_error_pct": 100.0 * (r.hic36 / drop.lab_hic - 1.0),
+            }
+        )
+    low, high = rows[0], rows[-1]
+    speed_ratio = math.sqrt(high["drop_height_m"] / low["drop_height_m"])
+    return {
+        "flow_exponent": flow_exponent,
+        "mesh_level": mesh_level,
+        "g1_pa": fit["skin_relaxation_modulus_pa"],
+        "tau0_s": fit["skin_relaxation_time_s"],
+        "residual_peak_pct": 100.0 * fit["residual_peak"],
+        "residual_hic36_pct": 100.0 * fit["residual_hic36"],
+        "drops": rows,
+        "peak_speed_exponent": math.log(high["peak_g"] / low["peak_g"]) / math.log(speed_ratio),
+        "hic36_speed_exponent": math.log(high["hic36"] / low["hic36"]) / math.log(speed_ratio),
+        "meets_issue_criterion": all(abs(d["peak_error_pct"]) <= 8.2 for d in rows)
+        and all(abs(d["hic36_error_pct"]) <= 10.0 for d in rows if d["drop_height_m"] != 0.88),
+    }
+
+
+def mesh_error_by_height(heights_m: tuple[float, ...] = MESH_HEIGHTS_M) -> list[dict[str, float]]:
+    """Peak of the default model on mesh levels 1 and 2 at each drop height."""
+    rows = []
+    for h in heights_m:
+        coarse, fine = (
+            simulate_drop(preset("adult", mesh_level=level), DropConditions(drop_height_m=h))
+            for level in (1, 2)
+        )
+        rows.append(
+            {
+                "drop_height_m": h,
+                "peak_level1_g": coarse.peak_g,
+                "peak_level2_g": fine.peak_g,
+                "level1_error_pct": 100.0 * (coarse.peak_g / fine.peak_g - 1.0),
+            }
+        )
+    return rows
+
+
+def _series(args: tuple[float, int]) -> dict[str, object]:
+    return calibrated_series(*args)
+
+
+def markdown(study: dict[str, object]) -> str:
+    """The study as markdown tables."""
+    lines = [
+        "Calibrated on the 376 mm adult drop only (G1, tau0), the other drops predicted; errors",
+        "are model minus laboratory (seed Table 5), in %; 'speed exp.' is d ln(peak) / d ln(v)",
+        "between 376 and 950 mm (laboratory 1.12, the seed's MADYMO 1.26).",
+        "",
+        "| mesh | m | G1 (MPa) | tau0 (ms) | 376 peak / HIC | 500 | 880 | 950 | speed exp. "
+        "| issue criterion |",
+        "|---:|---:|---:|---:|---|---|---|---|---:|---|",
+    ]
+    for s in study["series"]:
+        cells = [f"{d['peak_error_pct']:+.1f} / {d['hic36_error_pct']:+.1f}" for d in s["drops"]]
+        lines.append(
+            f"| {s['mesh_level']} | {s['flow_exponent']:g} | {s['g1_pa'] / 1e6:.1f} "
+            f"| {s['tau0_s'] * 1e3:.3f} | {' | '.join(cells)} | {s['peak_speed_exponent']:.2f} "
+            f"| {'met' if s['meets_issue_criterion'] else 'not met'} |"
+        )
+    if study["mesh"]:
+        lines += [
+            "",
+            "Default model (m = 1), peak on the seed's 600-element mesh (level 1) against the",
+            "converged 4800-element mesh (level 2; level 3 is within 1 % of it):",
+            "",
+            "| drop (mm) | level 1 (g) | level 2 (g) | level 1 error |",
+            "|---:|---:|---:|---:|",
+        ]
+        for r in study["mesh"]:
+            lines.append(
+                f"| {1000 * r['drop_height_m']:.0f} | {r['peak_level1_g']:.1f} "
+                f"| {r['peak_level2_g']:.1f} | {r['level1_error_pct']:+.1f} % |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def plot(study: dict[str, object], path: Path) -> None:
+    """Peak error against drop height for every series (level 1 solid, level 2 dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    exponents = sorted({s["flow_exponent"] for s in study["series"]})
+    for s in study["series"]:
+        heights = [1000 * d["drop_height_m"] for d in s["drops"]]
+        style = {
+            "linestyle": "-" if s["mesh_level"] == 1 else "--",
+            "color": f"C{exponents.index(s['flow_exponent'])}",
+            "marker": "o",
+            "label": f"m = {s['flow_exponent']:g}, mesh {s['mesh_level']}",
+        }
+        axes[0].plot(heights, [d["peak_error_pct"] for d in s["drops"]], **style)
+        axes[1].plot(heights, [d["hic36_error_pct"] for d in s["drops"]], **style)
+    for ax, name, limit in ((axes[0], "peak", 8.2), (axes[1], "HIC36", 10.0)):
+        ax.axhspan(-limit, limit, color="0.9", zorder=0)
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_xlabel("drop height (mm)")
+        ax.set_ylabel(f"{name} error vs laboratory (%)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("Calibrated at 376 mm, predicted above (grey: the issue's bounds)")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def flow_exponent_study(
+    out_dir: Path | str = DEFAULT_OUT,
+    exponents: tuple[float, ...] = (1.0, 4.0, 6.0, 8.0),
+    mesh_levels: tuple[int, ...] = (1, 2),
+    mesh_heights_m: tuple[float, ...] = MESH_HEIGHTS_M,
+    *,
+    workers: int = 2,
+    show_plot: bool = False,
+) -> dict[str, object]:
+    """Run the study, write study.json, study.md and errors.png to ``out_dir``, return it."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    combos = [(m, level) for level in mesh_levels for m in exponents]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        series = list(pool.map(_series, combos))
+    study = {"series": series, "mesh": mesh_error_by_height(mesh_heights_m)}
+    (out / "study.json").write_text(json.dumps(study, indent=2) + "\n")
+    (out / "study.md").write_text(markdown(study))
+    plot(study, out / "errors.png")
+    if show_plot:
+        import matplotlib.image as mpimg
+        import matplotlib.pyplot as plt
+
+        plt.imshow(mpimg.imread(out / "errors.png"))
+        plt.axis("off")
+        plt.show()
+    return study
+
+
+if __name__ == "__main__":
+    flow_exponent_study(Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_OUT)
