@@ -7,7 +7,9 @@ Procedure (run ``python -m headform.calibration`` to repeat it; the result is st
    and B = C01 = 5e5 Pa, friction 0.41 (middle of the measured 0.38-0.44).
 2. Constants the seed does not give are fixed a priori, not fitted: bulk modulus 1.5e8 Pa
    (Poisson ratio 0.496, nearly incompressible rubber; the response saturates above ~1e8 Pa),
-   density 1250 kg/m^3 (flexible PVC), hourglass coefficient 0.015.
+   density 1250 kg/m^3 (flexible PVC), hourglass coefficient 0.015, flow exponent m = 1 (the
+   linear branch; ``examples/flow_exponent_study.py`` repeats this fit for m > 1 and finer
+   meshes).
 3. The two free constants, the relaxation modulus G1 and relaxation time tau of the skin's Prony
    branch (its damping), are fitted by least squares on the relative errors of the peak
    resultant acceleration (255 g) and HIC36 (875) of the 376 mm adult drop (seed Table 5, lab
