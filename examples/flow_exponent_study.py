@@ -1,14 +1,15 @@
 """How the skin's speed dependence comes out: flow exponent of the viscoelastic branch, and mesh.
 
-``python examples/flow_exponent_study.py [OUT_DIR]`` (about 7 minutes on two cores) writes
+``python examples/flow_exponent_study.py [OUT_DIR]`` (about 8 minutes on two cores) writes
 ``study.json``, ``study.md`` and ``errors.png`` to ``OUT_DIR`` (default ``docs/flow_exponent``,
 ``make plots`` regenerates it):
 
-1. For each stress exponent m of the branch's power-law dashpot (``skin_flow_exponent``; 1 is
-   the linear Prony branch of the default model) and each mesh level, the two constants of the
-   branch (G1, tau0) are fitted on the 376 mm adult laboratory drop alone, exactly as
-   ``python -m headform.calibration`` does for the default, and the 500, 880 and 950 mm drops
-   are predicted and compared with the seed's Table 5.
+1. For each series (stress exponent m of the branch's power-law dashpot, ``skin_flow_exponent``,
+   1 being the linear Prony branch of the default model; mesh level; bulk modulus) the two
+   constants of the branch (G1, tau0) are fitted on the 376 mm adult laboratory drop alone,
+   as ``python -m headform.calibration`` does for the default, and the 500, 880 and 950 mm drops
+   are predicted and compared with the seed's Table 5. Series on the seed's mesh also report
+   its error at 376 mm against the 4800-element mesh with the same constants.
 2. The default model's peak at six drop heights on mesh levels 1 (the seed's 600 elements) and
    2 (4800), which shows how large and how height-dependent the discretisation error of the
    seed's mesh is.
@@ -29,15 +30,27 @@ from headform.solver import simulate_drop
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"
 MESH_HEIGHTS_M = (0.2, 0.3, 0.376, 0.5, 0.7, 0.95)
+SERIES = tuple((m, level, 1.5e8) for level in (1, 2) for m in (1.0, 4.0, 6.0, 8.0)) + (
+    (1.0, 1, 5.0e7),
+    (6.0, 1, 5.0e7),
+)
+"""(flow exponent, mesh level, bulk modulus Pa) of every calibrated series."""
 STARTS = ((3.0e6, 5.0e-4), (3.0e7, 3.0e-4), (8.0e7, 1.5e-4))
 """(G1 Pa, tau0 s) starting points of the fit; the best of the three is kept (the residual
 surface has more than one valley: for m = 1 on the seed's mesh the second start alone ends at
 -4.4 % peak against -0.9 % from the first)."""
 
 
-def calibrated_series(flow_exponent: float, mesh_level: int) -> dict[str, object]:
-    """Calibrate (G1, tau0) on the 376 mm drop at this exponent and mesh, predict Table 5."""
-    fixed = {"skin_flow_exponent": flow_exponent, "mesh_level": mesh_level}
+def calibrated_series(
+    flow_exponent: float, mesh_level: int, bulk_modulus_pa: float = 1.5e8
+) -> dict[str, object]:
+    """Calibrate (G1, tau0) on the 376 mm drop at this exponent, mesh and bulk modulus, predict
+    Table 5."""
+    fixed = {
+        "skin_flow_exponent": flow_exponent,
+        "mesh_level": mesh_level,
+        "skin_bulk_modulus_pa": bulk_modulus_pa,
+    }
     fits = [calibrate(start=s, g1_bounds_pa=(1e5, 1e8), **fixed) for s in STARTS]
     fit = min(fits, key=lambda f: f["residual_peak"] ** 2 + f["residual_hic36"] ** 2)
     params = preset(
@@ -58,16 +71,22 @@ def calibrated_series(flow_exponent: float, mesh_level: int) -> dict[str, object
                 "hic36_error_pct": 100.0 * (r.hic36 / drop.lab_hic - 1.0),
             }
         )
+    mesh_error = None
+    if mesh_level == 1:
+        fine = simulate_drop(params.with_(mesh_level=2), DropConditions(drop_height_m=0.376))
+        mesh_error = 100.0 * (rows[0]["peak_g"] / fine.peak_g - 1.0)
     low, high = rows[0], rows[-1]
     speed_ratio = math.sqrt(high["drop_height_m"] / low["drop_height_m"])
     return {
         "flow_exponent": flow_exponent,
         "mesh_level": mesh_level,
+        "bulk_modulus_pa": bulk_modulus_pa,
         "g1_pa": fit["skin_relaxation_modulus_pa"],
         "tau0_s": fit["skin_relaxation_time_s"],
         "residual_peak_pct": 100.0 * fit["residual_peak"],
         "residual_hic36_pct": 100.0 * fit["residual_hic36"],
         "drops": rows,
+        "seed_mesh_error_376_pct": mesh_error,
         "peak_speed_exponent": math.log(high["peak_g"] / low["peak_g"]) / math.log(speed_ratio),
         "hic36_speed_exponent": math.log(high["hic36"] / low["hic36"]) / math.log(speed_ratio),
         "meets_issue_criterion": all(abs(d["peak_error_pct"]) <= 8.2 for d in rows)
@@ -94,7 +113,7 @@ def mesh_error_by_height(heights_m: tuple[float, ...] = MESH_HEIGHTS_M) -> list[
     return rows
 
 
-def _series(args: tuple[float, int]) -> dict[str, object]:
+def _series(args: tuple[float, int, float]) -> dict[str, object]:
     return calibrated_series(*args)
 
 
@@ -105,15 +124,20 @@ def markdown(study: dict[str, object]) -> str:
         "are model minus laboratory (seed Table 5), in %; 'speed exp.' is d ln(peak) / d ln(v)",
         "between 376 and 950 mm (laboratory 1.12, the seed's MADYMO 1.26).",
         "",
-        "| mesh | m | G1 (MPa) | tau0 (ms) | 376 peak / HIC | 500 | 880 | 950 | speed exp. "
-        "| issue criterion |",
-        "|---:|---:|---:|---:|---|---|---|---|---:|---|",
+        "'seed mesh error' is the 376 mm peak on the 600-element mesh against the 4800-element",
+        "mesh with the same constants.",
+        "",
+        "| mesh | m | K (MPa) | G1 (MPa) | tau0 (ms) | 376 peak / HIC | 500 | 880 | 950 "
+        "| speed exp. | seed mesh error | issue criterion |",
+        "|---:|---:|---:|---:|---:|---|---|---|---|---:|---:|---|",
     ]
     for s in study["series"]:
         cells = [f"{d['peak_error_pct']:+.1f} / {d['hic36_error_pct']:+.1f}" for d in s["drops"]]
+        err = s["seed_mesh_error_376_pct"]
         lines.append(
-            f"| {s['mesh_level']} | {s['flow_exponent']:g} | {s['g1_pa'] / 1e6:.1f} "
-            f"| {s['tau0_s'] * 1e3:.3f} | {' | '.join(cells)} | {s['peak_speed_exponent']:.2f} "
+            f"| {s['mesh_level']} | {s['flow_exponent']:g} | {s['bulk_modulus_pa'] / 1e6:g} "
+            f"| {s['g1_pa'] / 1e6:.1f} | {s['tau0_s'] * 1e3:.3f} | {' | '.join(cells)} "
+            f"| {s['peak_speed_exponent']:.2f} | {'' if err is None else f'{err:+.1f} %'} "
             f"| {'met' if s['meets_issue_criterion'] else 'not met'} |"
         )
     if study["mesh"]:
@@ -134,7 +158,8 @@ def markdown(study: dict[str, object]) -> str:
 
 
 def plot(study: dict[str, object], path: Path) -> None:
-    """Peak error against drop height for every series (level 1 solid, level 2 dashed)."""
+    """Peak error against drop height for the series at the default bulk modulus (level 1 solid,
+    level 2 dashed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,6 +168,8 @@ def plot(study: dict[str, object], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     exponents = sorted({s["flow_exponent"] for s in study["series"]})
     for s in study["series"]:
+        if s["bulk_modulus_pa"] != 1.5e8:
+            continue
         heights = [1000 * d["drop_height_m"] for d in s["drops"]]
         style = {
             "linestyle": "-" if s["mesh_level"] == 1 else "--",
@@ -165,8 +192,7 @@ def plot(study: dict[str, object], path: Path) -> None:
 
 def flow_exponent_study(
     out_dir: Path | str = DEFAULT_OUT,
-    exponents: tuple[float, ...] = (1.0, 4.0, 6.0, 8.0),
-    mesh_levels: tuple[int, ...] = (1, 2),
+    series: tuple[tuple[float, int, float], ...] = SERIES,
     mesh_heights_m: tuple[float, ...] = MESH_HEIGHTS_M,
     *,
     workers: int = 2,
@@ -175,10 +201,9 @@ def flow_exponent_study(
     """Run the study, write study.json, study.md and errors.png to ``out_dir``, return it."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    combos = [(m, level) for level in mesh_levels for m in exponents]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        series = list(pool.map(_series, combos))
-    study = {"series": series, "mesh": mesh_error_by_height(mesh_heights_m)}
+        results = list(pool.map(_series, series))
+    study = {"series": results, "mesh": mesh_error_by_height(mesh_heights_m)}
     (out / "study.json").write_text(json.dumps(study, indent=2) + "\n")
     (out / "study.md").write_text(markdown(study))
     plot(study, out / "errors.png")

@@ -20,7 +20,9 @@ def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     finally:
         sys.path.remove(str(ROOT / "examples"))
     out = tmp_path_factory.mktemp("flow_exponent")
-    result = flow_exponent_study(out, exponents=(1.0, 6.0), mesh_levels=(1,), mesh_heights_m=())
+    result = flow_exponent_study(
+        out, series=((1.0, 1, 1.5e8), (6.0, 1, 1.5e8)), mesh_heights_m=()
+    )
     return result, out
 
 
@@ -49,3 +51,7 @@ def test_power_law_dashpot_lowers_the_speed_exponent(study: tuple[dict, Path]) -
     assert hic[0.5] == pytest.approx(9.6, abs=0.3)
     assert hic[0.95] == pytest.approx(15.4, abs=0.5)
     assert not power["meets_issue_criterion"] and not linear["meets_issue_criterion"]
+    # the seed's mesh is stiffer than the 4800-element one at 376 mm: +5.9 % with the default
+    # constants (the README's mesh table), +8.8 % with the m = 6 ones
+    assert linear["seed_mesh_error_376_pct"] == pytest.approx(5.8, abs=0.5)
+    assert power["seed_mesh_error_376_pct"] == pytest.approx(8.8, abs=0.5)
