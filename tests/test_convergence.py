@@ -6,8 +6,8 @@ next refinement (level 2, 4800 hexes). The second is NOT met for the adult: the 
 600-element mesh (12 mm faces, two layers) is 5.6 % stiffer in peak than the converged solution
 (adult 252.7 -> 238.5 g, child 260.7 -> 256.6 g; HIC -2.4 % and +2.9 %), while levels 2 and 3
 agree within 0.3 %. The seed mesh's error depends on the drop height (-6.0 % at 200 mm to +5.9 %
-at 376 and +1.5 % at 950 mm, docs/flow_exponent/study.md) and is volumetric: a bulk modulus of
-5e7 Pa brings it within 1.5 % at 376 mm, but then the 376 mm peak cannot be calibrated. The tests
+at 376 and +1.5 % at 950 mm, docs/flow_exponent/study.md) and grows with the bulk modulus: 5e7 Pa
+brings it within 1.5 % at 376 mm, but then the 376 mm peak cannot be calibrated. The tests
 below pin what holds: convergence from level 2 on, and the size of the default mesh's error, so
 that a change that makes either worse fails.
 """
