@@ -25,7 +25,7 @@ from pathlib import Path
 
 from headform.calibration import calibrate
 from headform.params import DropConditions, preset
-from headform.seed_data import lab_drops
+from headform.protocols import validation
 from headform.solver import simulate_drop
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"
@@ -59,18 +59,16 @@ def calibrated_series(
         skin_relaxation_time_s=fit["skin_relaxation_time_s"],
         **fixed,
     )
-    rows = []
-    for drop in lab_drops():
-        r = simulate_drop(params, DropConditions(drop_height_m=drop.drop_height_m))
-        rows.append(
-            {
-                "drop_height_m": drop.drop_height_m,
-                "peak_g": r.peak_g,
-                "hic36": r.hic36,
-                "peak_error_pct": 100.0 * (r.peak_g / drop.lab_peak_g - 1.0),
-                "hic36_error_pct": 100.0 * (r.hic36 / drop.lab_hic - 1.0),
-            }
-        )
+    rows = [
+        {
+            "drop_height_m": row.drop_height_m,
+            "peak_g": row.result.peak_g,
+            "hic36": row.result.hic36,
+            "peak_error_pct": row.peak_error_pct,
+            "hic36_error_pct": row.hic_error_pct,
+        }
+        for row in validation(params)
+    ]
     mesh_error = None
     if mesh_level == 1:
         fine = simulate_drop(params.with_(mesh_level=2), DropConditions(drop_height_m=0.376))
