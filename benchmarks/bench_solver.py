@@ -108,8 +108,8 @@ def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
     scalars = {
         "c10": material[0], "c01": material[1], "bulk": material[2],
         "g_relax": material[3] if g_relax is None else g_relax,
-        "decay": material[4], "half_decay": material[5],
-        "flow_exponent": material[7], "dt_over_tau": material[8],
+        "decay": math.exp(-material[4]), "half_decay": math.exp(-0.5 * material[4]),
+        "flow_exponent": material[6], "dt_over_tau": material[4],
     }  # fmt: skip
     names = inspect.signature(element_module.element_forces.py_func).parameters
     return [scalars[n] if n in scalars else arrays[n].copy() for n in names]

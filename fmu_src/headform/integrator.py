@@ -86,8 +86,7 @@ def run_steps(
 ) -> int:
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
-    ``material`` = (C10, C01, K, G1, exp(-dt/tau), exp(-dt/2tau), mu_friction, flow exponent m,
-    dt/tau).
+    ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m).
     ``rb_param`` = (mass, g, dt). Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
     ``acc[A_STATUS]`` set to 1 or 2).
@@ -96,11 +95,11 @@ def run_steps(
     c01 = material[1]
     bulk = material[2]
     g1 = material[3]
-    decay = material[4]
-    half_decay = material[5]
-    mu = material[6]
-    flow_exponent = material[7]
-    dt_over_tau = material[8]
+    dt_over_tau = material[4]
+    mu = material[5]
+    flow_exponent = material[6]
+    decay = math.exp(-dt_over_tau)
+    half_decay = math.exp(-0.5 * dt_over_tau)
     m_rb = rb_param[R_MASS]
     g0 = rb_param[R_GRAV]
     dt = rb_param[R_DT]

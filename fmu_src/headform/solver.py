@@ -240,11 +240,9 @@ class Simulation:
                     p.skin_c01_pa,
                     p.skin_bulk_modulus_pa,
                     p.skin_relaxation_modulus_pa,
-                    math.exp(-self.dt_s / p.skin_relaxation_time_s),
-                    math.exp(-0.5 * self.dt_s / p.skin_relaxation_time_s),
+                    self.dt_s / p.skin_relaxation_time_s,
                     p.friction_coefficient,
                     p.skin_flow_exponent,
-                    self.dt_s / p.skin_relaxation_time_s,
                 ]
             ),  # fmt: skip
             "rb_inertia": rb.inertia_body_kg_m2,
