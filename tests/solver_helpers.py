@@ -10,6 +10,12 @@ from headform.element import reference_quantities
 from headform.params import DropConditions, HeadformParams
 from headform.solver import DropResult, Simulation, simulate_drop
 
+POWER_LAW_SKIN = {
+    "skin_relaxation_modulus_pa": 6.567e7, "skin_relaxation_time_s": 2.481e-4,
+    "skin_flow_exponent": 6.0,
+}  # fmt: skip
+"""The power-law dashpot (m = 6) at the constants examples/flow_exponent_study.py calibrates."""
+
 
 @functools.lru_cache(maxsize=64)
 def cached_drop(

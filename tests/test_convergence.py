@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from headform.params import DropConditions, preset
-from solver_helpers import cached_drop
+from solver_helpers import POWER_LAW_SKIN, cached_drop
 
 CERTIFICATION = DropConditions(drop_height_m=0.376)
 
@@ -36,10 +36,7 @@ def test_time_step_convergence(name: str) -> None:
 def test_time_step_convergence_with_the_power_law_branch() -> None:
     """The power-law dashpot takes its relaxation time from the previous step's overstress
     (first order in dt): halving the step must still move the peak by less than 0.5 %."""
-    params = preset(
-        "adult", skin_relaxation_modulus_pa=6.567e7, skin_relaxation_time_s=2.481e-4,
-        skin_flow_exponent=6.0,
-    )  # fmt: skip
+    params = preset("adult", **POWER_LAW_SKIN)
     default = cached_drop(params, CERTIFICATION, 1.0)
     halved = cached_drop(params, CERTIFICATION, 0.5)
     assert abs(halved.peak_g / default.peak_g - 1.0) < 0.005

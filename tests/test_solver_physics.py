@@ -24,7 +24,7 @@ from headform.params import (
     preset,
 )
 from headform.solver import Simulation
-from solver_helpers import cached_drop
+from solver_helpers import POWER_LAW_SKIN, cached_drop
 
 VERTICAL = DropConditions()
 OBLIQUE = DropConditions(impact_angle_deg=30.0)
@@ -32,11 +32,6 @@ UNDAMPED = {"skin_relaxation_modulus_pa": 0.0}
 # an explicit viscoelastic branch of the calibrated magnitude (ten times the elastic shear
 # modulus, relaxing in 0.5 ms), independent of the calibration itself
 DAMPED = {"skin_relaxation_modulus_pa": 1.0e7, "skin_relaxation_time_s": 5.0e-4}
-# the power-law dashpot at the constants the flow-exponent study calibrates for m = 6
-POWER_LAW = {
-    "skin_relaxation_modulus_pa": 6.567e7, "skin_relaxation_time_s": 2.481e-4,
-    "skin_flow_exponent": 6.0,
-}  # fmt: skip
 ENERGY_COLUMNS = (itg.H_KIN, itg.H_INT, itg.H_HG, itg.H_CONT, itg.H_VISC, itg.H_FRIC)
 
 
@@ -99,7 +94,7 @@ def test_energy_balance_with_the_viscoelastic_branch(friction: float) -> None:
 def test_energy_balance_with_the_power_law_branch(friction: float) -> None:
     """The power-law dashpot changes only the decay of the overstress, not how its work is
     integrated: the balance closes as tightly (measured 6.6e-4 at mu = 0.41)."""
-    r = cached_drop(preset("adult", friction_coefficient=friction, **POWER_LAW), VERTICAL)
+    r = cached_drop(preset("adult", friction_coefficient=friction, **POWER_LAW_SKIN), VERTICAL)
     assert r.history[-1, itg.H_VISC] > 0.3 * r.history[0, itg.H_KIN]
     assert r.energy_error < 2e-3
 
