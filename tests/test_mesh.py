@@ -152,6 +152,33 @@ def test_diameter_changes_thickness_not_core() -> None:
     )
 
 
+@pytest.mark.parametrize(("divisions", "layers"), [(10, 4), (20, 2), (14, 3), (4, 1)])
+def test_divisions_and_layers_refine_one_direction_each(divisions: int, layers: int) -> None:
+    mesh = build_skin_mesh(INNER_R, OUTER_R, 1, divisions=divisions, layers=layers)
+    # 3 n^2 quads per surface (the pole face n x n, four half side faces n x n/2)
+    assert mesh.quads.shape[0] == 3 * divisions**2
+    assert mesh.n_layers == layers
+    assert mesh.n_elements == 3 * divisions**2 * layers
+    assert len(boundary_edges(mesh.quads)) == 4 * divisions
+    r = np.linalg.norm(mesh.nodes_m, axis=1)
+    ns = mesh.n_surface_nodes
+    for layer, radius in enumerate(np.linspace(INNER_R, OUTER_R, layers + 1)):
+        np.testing.assert_allclose(r[layer * ns : (layer + 1) * ns], radius, rtol=1e-14)
+
+
+def test_level_is_the_default_of_divisions_and_layers() -> None:
+    level2 = build_skin_mesh(INNER_R, OUTER_R, 2)
+    explicit = build_skin_mesh(INNER_R, OUTER_R, 1, divisions=20, layers=4)
+    np.testing.assert_array_equal(level2.nodes_m, explicit.nodes_m)
+    np.testing.assert_array_equal(level2.hexes, explicit.hexes)
+
+
+@pytest.mark.parametrize(("divisions", "layers"), [(9, 2), (2, 2), (10, 0)])
+def test_bad_divisions_or_layers(divisions: int, layers: int) -> None:
+    with pytest.raises(ValueError, match="divisions|layers"):
+        build_skin_mesh(INNER_R, OUTER_R, 1, divisions=divisions, layers=layers)
+
+
 @pytest.mark.parametrize(
     ("inner", "outer", "level"), [(0.08, 0.07, 1), (0.0, 0.08, 1), (0.07, 0.08, 0)]
 )

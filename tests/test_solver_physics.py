@@ -185,6 +185,9 @@ def test_summary_fields() -> None:
         ({"friction_coefficient": -0.1}, "friction_coefficient"),
         ({"skin_flow_exponent": 0.5}, "skin_flow_exponent"),
         ({"mesh_level": 0}, "mesh_level"),
+        ({"mesh_divisions": 11}, "mesh_divisions"),
+        ({"mesh_divisions": 2}, "mesh_divisions"),
+        ({"mesh_layers": -1}, "mesh_layers"),
         ({"headform": "robot"}, "headform"),
     ],
 )

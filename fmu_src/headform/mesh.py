@@ -4,8 +4,10 @@ The skin surface is an equi-angular projected cube-sphere restricted to the lowe
 the body frame (z <= 0, the impact side): one cube face of ``n x n`` quads around the pole plus the
 lower halves (``n x n/2``) of the four side faces, with ``n = 10 * level``. At level 1 that is 300
 quads and 321 nodes per surface and 40 edges on the rim; ``2 * level`` element layers through the
-thickness give 600 hexahedra and 963 nodes, the seed paper's mesh. Node layer 0 is the inner
-surface (bonded to the rigid core), the last layer the outer (contact) surface.
+thickness give 600 hexahedra and 963 nodes, the seed paper's mesh. ``divisions`` (n) and
+``layers`` override the level in one direction each, for convergence studies that refine in-plane
+and through the thickness apart. Node layer 0 is the inner surface (bonded to the rigid core), the
+last layer the outer (contact) surface.
 """
 
 from __future__ import annotations
@@ -90,16 +92,29 @@ def _cube_sphere_lower_hemisphere(n: int) -> tuple[np.ndarray, np.ndarray]:
     return pts, quad_arr
 
 
-def build_skin_mesh(inner_radius_m: float, outer_radius_m: float, level: int = 1) -> SkinMesh:
-    """Skin mesh between the core radius and the outer radius at refinement ``level`` (>= 1)."""
+def build_skin_mesh(
+    inner_radius_m: float,
+    outer_radius_m: float,
+    level: int = 1,
+    divisions: int | None = None,
+    layers: int | None = None,
+) -> SkinMesh:
+    """Skin mesh between the core radius and the outer radius at refinement ``level`` (>= 1):
+    ``divisions`` (even, >= 4; default ``10 * level``) quads along an edge of the pole face and
+    ``layers`` (>= 1; default ``2 * level``) element layers through the thickness."""
     if not (isinstance(level, int) and level >= 1):
         raise ValueError(f"mesh level must be an integer >= 1, got {level!r}")
+    n = 10 * level if divisions is None else divisions
+    n_layers = 2 * level if layers is None else layers
+    if not (isinstance(n, int) and n >= 4 and n % 2 == 0):
+        raise ValueError(f"mesh divisions must be an even integer >= 4, got {n!r}")
+    if not (isinstance(n_layers, int) and n_layers >= 1):
+        raise ValueError(f"mesh layers must be an integer >= 1, got {n_layers!r}")
     if not 0.0 < inner_radius_m < outer_radius_m:
         raise ValueError(
             f"radii must satisfy 0 < inner ({inner_radius_m}) < outer ({outer_radius_m})"
         )
-    unit, quads = _cube_sphere_lower_hemisphere(10 * level)
-    n_layers = 2 * level
+    unit, quads = _cube_sphere_lower_hemisphere(n)
     radii = np.linspace(inner_radius_m, outer_radius_m, n_layers + 1)
     ns = unit.shape[0]
     nodes = np.concatenate([r * unit for r in radii])

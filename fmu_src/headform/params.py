@@ -59,6 +59,10 @@ class HeadformParams:
     """Stress exponent m of the branch's power-law dashpot (1 = linear Prony branch)."""
     friction_coefficient: float = 0.41
     mesh_level: int = 1
+    mesh_divisions: int = 0
+    """Quads along an edge of the mesh's pole face, even (0 = 10 x mesh_level, the seed's 10)."""
+    mesh_layers: int = 0
+    """Element layers through the skin (0 = 2 x mesh_level, the seed's 2)."""
     hourglass_coefficient: float = 0.015
     contact_stiffness_factor: float = 1.0
     support_stiffness_n_per_m: float = 0.0
@@ -109,6 +113,13 @@ class HeadformParams:
         _check_range("friction_coefficient", self.friction_coefficient, 0.0, 2.0)
         if not isinstance(self.mesh_level, int) or not 1 <= self.mesh_level <= 4:
             raise InvalidParameterError("mesh_level", self.mesh_level, "an integer 1..4")
+        divisions = self.mesh_divisions
+        if not isinstance(divisions, int) or not (divisions == 0 or 4 <= divisions <= 60):
+            raise InvalidParameterError("mesh_divisions", divisions, "0 or an integer 4..60")
+        if divisions % 2:
+            raise InvalidParameterError("mesh_divisions", divisions, "an even integer")
+        if not isinstance(self.mesh_layers, int) or not 0 <= self.mesh_layers <= 16:
+            raise InvalidParameterError("mesh_layers", self.mesh_layers, "an integer 0..16")
         _check_range("hourglass_coefficient", self.hourglass_coefficient, 0.0, 0.5)
         _check_range("contact_stiffness_factor", self.contact_stiffness_factor, 0.01, 10.0)
         _check_range("support_stiffness_n_per_m", self.support_stiffness_n_per_m, 0.0, 1e9)

@@ -61,11 +61,15 @@ def stable_time_step_s(
 
 @functools.lru_cache(maxsize=16)
 def skin_discretisation(
-    inner_radius_m: float, outer_radius_m: float, level: int
+    inner_radius_m: float,
+    outer_radius_m: float,
+    level: int,
+    divisions: int | None = None,
+    layers: int | None = None,
 ) -> tuple[SkinMesh, np.ndarray, np.ndarray, np.ndarray]:
     """The skin mesh and its element reference quantities (Bbar, V0, hourglass vectors), cached
     per geometry (sweeps and batch runs reuse them; the arrays are read-only)."""
-    mesh = build_skin_mesh(inner_radius_m, outer_radius_m, level)
+    mesh = build_skin_mesh(inner_radius_m, outer_radius_m, level, divisions, layers)
     arrays = (mesh.nodes_m, mesh.hexes, *reference_quantities(mesh.nodes_m, mesh.hexes))
     for a in arrays:
         a.flags.writeable = False
@@ -158,7 +162,10 @@ class Simulation:
             raise InvalidParameterError("time_step_scale", time_step_scale, "[0.05, 1]")
         p = self.params
         core_r = 0.5 * p.core_diameter_m
-        mesh, bbar, vol0, gamma = skin_discretisation(core_r, 0.5 * p.diameter_m, p.mesh_level)
+        divisions, layers = p.mesh_divisions or None, p.mesh_layers or None
+        mesh, bbar, vol0, gamma = skin_discretisation(
+            core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers
+        )
         self.mesh = mesh
         self.dt_s = stable_time_step_s(p, mesh, vol0, time_step_scale)
         k_max = 0.25 * p.support_mass_kg / self.dt_s**2

@@ -313,6 +313,27 @@ VARIABLES: tuple[Variable, ...] = (
         "s",
         "The solver's fixed internal time step (stable explicit step of the mesh and material)",
     ),
+    # appended last, so that the value references of the variables above stay as they were
+    Variable(
+        "mesh_divisions",
+        INTEGER,
+        PARAMETER,
+        None,
+        "Quads along an edge of the skin mesh's pole face, even (0 = 10 x mesh_level)",
+        _HF.mesh_divisions,
+        0,
+        60,
+    ),
+    Variable(
+        "mesh_layers",
+        INTEGER,
+        PARAMETER,
+        None,
+        "Element layers through the skin (0 = 2 x mesh_level)",
+        _HF.mesh_layers,
+        0,
+        16,
+    ),
 )
 """Every variable, in value-reference order."""
 
