@@ -79,3 +79,15 @@ def test_mesh_converges_from_level_2() -> None:
     assert finer.n_elements == 16200
     assert abs(finer.peak_g / fine.peak_g - 1.0) < 0.01
     assert abs(finer.hic36 / fine.hic36 - 1.0) < 0.01
+
+
+def test_in_plane_refinement_carries_the_default_mesh_error() -> None:
+    """From the seed mesh (10 divisions, 2 layers) refined in one direction at a time, adult at
+    376 mm: 4 layers move the peak by -1.2 %, 20 divisions by -4.5 % (measured). What the seed
+    mesh lacks is in-plane resolution of the ~25 mm contact patch, not layers through the skin."""
+    seed = cached_drop(preset("adult"), CERTIFICATION)
+    layers = cached_drop(preset("adult", mesh_layers=4), CERTIFICATION)
+    in_plane = cached_drop(preset("adult", mesh_divisions=20), CERTIFICATION)
+    assert (layers.n_elements, in_plane.n_elements) == (1200, 2400)
+    assert abs(layers.peak_g / seed.peak_g - 1.0) < 0.02
+    assert in_plane.peak_g / seed.peak_g - 1.0 < -0.03
