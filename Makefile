@@ -61,6 +61,8 @@ plots: $(STAMP)
 	cp $(PLOT_DIR)/loop_table5/report.md $(PLOT_DIR)/loop_table5/report.json \
 		$(PLOT_DIR)/loop_table5/*.png docs/loop_table5/
 	$(BIN)/python examples/flow_exponent_study.py docs/flow_exponent
+	$(BIN)/python examples/mesh_refinement_study.py docs/mesh_refinement
+	$(BIN)/python examples/lab_response_analysis.py docs/lab_response
 
 clean:
 	rm -rf build dist out .pytest_cache .ruff_cache fmu_src/*.egg-info
