@@ -23,9 +23,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.calibration import calibrate
+from headform.calibration import calibrated_validation
 from headform.params import DropConditions, preset
-from headform.protocols import validation
 from headform.solver import simulate_drop
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"
@@ -51,24 +50,14 @@ def calibrated_series(
         "mesh_level": mesh_level,
         "skin_bulk_modulus_pa": bulk_modulus_pa,
     }
-    fits = [calibrate(start=s, g1_bounds_pa=(1e5, 1e8), **fixed) for s in STARTS]
-    fit = min(fits, key=lambda f: f["residual_peak"] ** 2 + f["residual_hic36"] ** 2)
+    series = calibrated_validation(STARTS, **fixed)
+    rows = series["drops"]
     params = preset(
         "adult",
-        skin_relaxation_modulus_pa=fit["skin_relaxation_modulus_pa"],
-        skin_relaxation_time_s=fit["skin_relaxation_time_s"],
+        skin_relaxation_modulus_pa=series["g1_pa"],
+        skin_relaxation_time_s=series["tau0_s"],
         **fixed,
     )
-    rows = [
-        {
-            "drop_height_m": row.drop_height_m,
-            "peak_g": row.result.peak_g,
-            "hic36": row.result.hic36,
-            "peak_error_pct": row.peak_error_pct,
-            "hic36_error_pct": row.hic_error_pct,
-        }
-        for row in validation(params)
-    ]
     mesh_error = None
     if mesh_level == 1:
         fine = simulate_drop(params.with_(mesh_level=2), DropConditions(drop_height_m=0.376))
@@ -79,16 +68,10 @@ def calibrated_series(
         "flow_exponent": flow_exponent,
         "mesh_level": mesh_level,
         "bulk_modulus_pa": bulk_modulus_pa,
-        "g1_pa": fit["skin_relaxation_modulus_pa"],
-        "tau0_s": fit["skin_relaxation_time_s"],
-        "residual_peak_pct": 100.0 * fit["residual_peak"],
-        "residual_hic36_pct": 100.0 * fit["residual_hic36"],
-        "drops": rows,
+        **series,
         "seed_mesh_error_376_pct": mesh_error,
         "peak_speed_exponent": math.log(high["peak_g"] / low["peak_g"]) / math.log(speed_ratio),
         "hic36_speed_exponent": math.log(high["hic36"] / low["hic36"]) / math.log(speed_ratio),
-        "meets_issue_criterion": all(abs(d["peak_error_pct"]) <= 8.2 for d in rows)
-        and all(abs(d["hic36_error_pct"]) <= 10.0 for d in rows if d["drop_height_m"] != 0.88),
     }
 
 

@@ -27,6 +27,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from headform.params import DropConditions, preset
+from headform.protocols import meets_validation_bounds, validation
 from headform.seed_data import lab_drops
 from headform.solver import simulate_drop
 
@@ -86,6 +87,45 @@ def calibrate(
         "residual_hic36": float(fit.fun[1]),
         "n_evaluations": len(evaluations),
         "evaluations": evaluations,
+    }
+
+
+def calibrated_validation(
+    starts: tuple[tuple[float, float], ...],
+    g1_bounds_pa: tuple[float, float] = (1e5, 1e8),
+    **overrides: object,
+) -> dict[str, object]:
+    """:func:`calibrate` from each start with ``overrides`` held fixed, keep the best fit (the
+    residual surface can have several valleys), and predict the four laboratory drops with it.
+
+    Returns the fitted (G1, tau0), the 376 mm residuals (%), the drops (peak, HIC36 and their %
+    errors against the laboratory) and whether they meet the validation bounds.
+    """
+    fits = [calibrate(start=s, g1_bounds_pa=g1_bounds_pa, **overrides) for s in starts]
+    fit = min(fits, key=lambda f: f["residual_peak"] ** 2 + f["residual_hic36"] ** 2)
+    params = preset(
+        "adult",
+        skin_relaxation_modulus_pa=fit["skin_relaxation_modulus_pa"],
+        skin_relaxation_time_s=fit["skin_relaxation_time_s"],
+        **overrides,
+    )
+    rows = validation(params)
+    return {
+        "g1_pa": fit["skin_relaxation_modulus_pa"],
+        "tau0_s": fit["skin_relaxation_time_s"],
+        "residual_peak_pct": 100.0 * fit["residual_peak"],
+        "residual_hic36_pct": 100.0 * fit["residual_hic36"],
+        "drops": [
+            {
+                "drop_height_m": row.drop_height_m,
+                "peak_g": row.result.peak_g,
+                "hic36": row.result.hic36,
+                "peak_error_pct": row.peak_error_pct,
+                "hic36_error_pct": row.hic_error_pct,
+            }
+            for row in rows
+        ],
+        "meets_issue_criterion": meets_validation_bounds(rows),
     }
 
 

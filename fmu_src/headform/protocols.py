@@ -10,6 +10,12 @@ from headform.seed_data import lab_drops, requirements
 from headform.solver import DropResult, simulate_drop
 
 CERTIFICATION_DROP_HEIGHT_M = 0.376
+VALIDATION_PEAK_BOUND_PCT = 8.2
+VALIDATION_HIC_BOUND_PCT = 10.0
+VALIDATION_HIC_HEIGHTS_M = (0.376, 0.5, 0.95)
+"""The validation bounds of issue 2: every peak within 8.2 % of the laboratory (MADYMO's worst
+row, seed Table 5) and HIC36 within 10 % at these heights (the hand-released 880 mm drop, whose
+HIC MADYMO also missed by 19 %, is left out)."""
 GTR9_IMPACT_ANGLE_DEG = {"adult": 25.0, "child": 40.0}
 """Headform axis tilt from the vertical in the GTR 9 form of the drop, if its rear face is held at
 65 deg (adult) / 50 deg (child) to the vertical; these angles are not confirmed from the
@@ -89,3 +95,12 @@ def validation(params: HeadformParams | None = None) -> list[ValidationRow]:
             )  # fmt: skip
         )
     return rows
+
+
+def meets_validation_bounds(rows: list[ValidationRow]) -> bool:
+    """Whether the rows of :func:`validation` are within the validation bounds."""
+    return all(abs(r.peak_error_pct) <= VALIDATION_PEAK_BOUND_PCT for r in rows) and all(
+        abs(r.hic_error_pct) <= VALIDATION_HIC_BOUND_PCT
+        for r in rows
+        if r.drop_height_m in VALIDATION_HIC_HEIGHTS_M
+    )
