@@ -63,6 +63,7 @@ plots: $(STAMP)
 	$(BIN)/python examples/flow_exponent_study.py docs/flow_exponent
 	$(BIN)/python examples/mesh_refinement_study.py docs/mesh_refinement
 	$(BIN)/python examples/lab_response_analysis.py docs/lab_response
+	$(BIN)/python examples/support_hypothesis.py docs/support_hypothesis
 
 clean:
 	rm -rf build dist out .pytest_cache .ruff_cache fmu_src/*.egg-info
