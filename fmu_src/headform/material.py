@@ -44,6 +44,21 @@ FLOW_REFERENCE_STRESS_PA = 1.0e6
 """Overstress at which the viscoelastic branch relaxes with ``skin_relaxation_time_s``."""
 
 
+INVERSE_CUBE_ROOT_ITERATIONS = 8
+
+
+@nb.njit(cache=True, inline="always")
+def inverse_cube_root(j: float) -> float:
+    """``j^(-1/3)`` for ``j > 0`` by Newton's method, without a library call so that the element
+    loop vectorises. The start ``3 / (j + 2)`` lies below the root for every ``j``, so the
+    iterates rise monotonically to it: exact to 4e-14 for 0.05 <= j <= 20 (a nearly
+    incompressible skin stays within a few % of j = 1)."""
+    y = 3.0 / (j + 2.0)
+    for _ in range(INVERSE_CUBE_ROOT_ITERATIONS):
+        y = y * (4.0 - j * y * y * y) * (1.0 / 3.0)
+    return y
+
+
 @nb.njit(cache=True, inline="always")
 def mooney_rivlin_kirchhoff(
     f00: float, f01: float, f02: float,
@@ -72,7 +87,8 @@ def mooney_rivlin_kirchhoff(
     s02 = b00 * b02 + b01 * b12 + b02 * b22
     i1 = b00 + b11 + b22
     i2 = 0.5 * (i1 * i1 - (s00 + s11 + s22))
-    j23 = math.pow(jac, -2.0 / 3.0)
+    y = inverse_cube_root(jac if jac > 0.0 else 1.0)  # finite for inverted elements too
+    j23 = y * y
     i1b = j23 * i1
     i2b = j23 * j23 * i2
     alpha = 2.0 * (c10 + c01 * i1b) * j23
