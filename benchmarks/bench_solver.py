@@ -135,6 +135,10 @@ def force_pass_times(repeats: int = 2000) -> dict[str, float]:
     return out
 
 
+INDEX_NAMES = {"base", "o", "cb", "kp", "kf"}
+"""Integer index variables of the force kernel (their arithmetic is not counted)."""
+
+
 class _FlopCounter(ast.NodeVisitor):
     """Static count of +, -, *, / in a kernel, per outer-loop iteration (one element)."""
 
@@ -154,10 +158,16 @@ class _FlopCounter(ast.NodeVisitor):
         self.counts[self.branch] += n * self.multiplier
 
     def visit_For(self, node: ast.For) -> None:  # noqa: N802
-        trips = 1  # the loop over elements (range(conn.shape[0])) is the unit of the count
+        # the loops over elements, blocks and lanes are the unit of the count; loops of a
+        # constant trip count (a literal or an int constant of the module) multiply it
+        trips = 1
         call = node.iter
-        if isinstance(call, ast.Call) and call.args and isinstance(call.args[-1], ast.Constant):
-            trips = int(call.args[-1].value)
+        if isinstance(call, ast.Call) and len(call.args) == 1:
+            arg = call.args[0]
+            if isinstance(arg, ast.Constant):
+                trips = int(arg.value)
+            elif isinstance(arg, ast.Name) and isinstance(getattr(self.module, arg.id, None), int):
+                trips = 1 if arg.id == "LANES" else int(getattr(self.module, arg.id))
         saved = self.multiplier
         self.multiplier *= trips
         for stmt in node.body:
@@ -166,7 +176,7 @@ class _FlopCounter(ast.NodeVisitor):
 
     def visit_If(self, node: ast.If) -> None:  # noqa: N802
         saved = self.branch
-        if "g_relax" in ast.unparse(node.test):
+        if "g_relax" in ast.unparse(node.test) or "visc" in ast.unparse(node.test):
             self.branch = "viscoelastic"
         for stmt in node.body:
             self.visit(stmt)
@@ -183,6 +193,13 @@ class _FlopCounter(ast.NodeVisitor):
                 self._add()
         self.generic_visit(node)
 
+    def visit_Subscript(self, node: ast.Subscript) -> None:  # noqa: N802
+        self.visit(node.value)  # index arithmetic is integer work, not floating point
+
+    def visit_Assign(self, node: ast.Assign) -> None:  # noqa: N802
+        if not any(isinstance(t, ast.Name) and t.id in INDEX_NAMES for t in node.targets):
+            self.generic_visit(node)
+
     def visit_AugAssign(self, node: ast.AugAssign) -> None:  # noqa: N802
         if isinstance(node.op, ast.Add | ast.Sub | ast.Mult | ast.Div):
             self._add()
@@ -190,7 +207,9 @@ class _FlopCounter(ast.NodeVisitor):
 
     def visit_Call(self, node: ast.Call) -> None:  # noqa: N802
         name = ast.unparse(node.func)
-        if name in ("math.pow", "math.sqrt", "np.sqrt"):
+        if name == "range":
+            return
+        if name in ("math.pow", "math.sqrt", "np.sqrt", "math.exp", "math.log"):
             self.counts["pow_sqrt"] += self.multiplier
         helper = getattr(self.module, name, None)
         if helper is not None and hasattr(helper, "py_func"):

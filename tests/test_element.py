@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 from headform.element import (
     HOURGLASS_BASE,
     NATURAL_COORDS,
+    element_array,
     element_forces,
     hourglass_stiffness,
     reference_quantities,
@@ -41,30 +42,20 @@ FACE_X3 = [4, 5, 6, 7]
 class Elements:
     """Reference quantities of a hex set, its per-element state, and calls of the force kernel.
 
-    The kernel is called by argument name, so state arrays the kernel adds keep working here as
-    long as they are listed in ``STATE``.
+    The kernel is called by argument name, so arguments the kernel adds only need a value here.
     """
-
-    STATE = {
-        "overstress": lambda ne: np.zeros((ne, 6)),
-        "cbar_prev": lambda ne: np.tile([1.0, 1.0, 1.0, 0.0, 0.0, 0.0], (ne, 1)),
-        "pv_prev": lambda ne: np.zeros((ne, 9)),
-        "f_prev": lambda ne: np.tile(np.eye(3).ravel(), (ne, 1)),
-    }
 
     def __init__(self, nodes_m: np.ndarray, hexes: np.ndarray, hourglass_q: float = 0.0) -> None:
         self.nodes_m = nodes_m
         self.hexes = np.ascontiguousarray(hexes, dtype=np.int64)
         self.bbar, self.vol0, self.gamma = reference_quantities(nodes_m, self.hexes)
         self.k_hg = hourglass_stiffness(self.bbar, self.vol0, MU, hourglass_q)
-        ne = self.hexes.shape[0]
-        self.state = {name: make(ne) for name, make in self.STATE.items()}
+        self.elem = element_array(self.bbar, self.gamma, self.vol0, self.k_hg)
         self.arg_names = list(inspect.signature(element_forces.py_func).parameters)
 
     def forces(
         self,
         x: np.ndarray,
-        v: np.ndarray | None = None,
         c10: float = C10,
         c01: float = C01,
         bulk: float = BULK,
@@ -77,11 +68,10 @@ class Elements:
         """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J)."""
         f = np.zeros_like(x)
         values = {
-            "x": x, "v": np.zeros_like(x) if v is None else v, "conn": self.hexes,
-            "bbar": self.bbar, "gamma": self.gamma, "vol0": self.vol0, "k_hg": self.k_hg,
+            "x": x, "conn": self.hexes, "elem": self.elem,
             "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
             "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
-            "f": f, **self.state,
+            "f": f,
         }  # fmt: skip
         w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
         return f, w, e_hg, w_visc, j_min
@@ -298,9 +288,7 @@ def test_maxwell_branch_under_constant_shear_rate() -> None:
         f_grad = np.eye(3)
         f_grad[0, 1] = rate * time_s
         x = UNIT_CUBE @ f_grad.T
-        v = np.zeros_like(x)
-        v[:, 0] = rate * UNIT_CUBE[:, 1]
-        f = cube.forces(x, v, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=decay, half_decay=half)
+        f = cube.forces(x, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=decay, half_decay=half)
         shear_stress.append(-f[0][FACE_X2, 0].sum())
     exact = g1 * relax * rate * (1.0 - np.exp(-t / relax))
     # midpoint rule of the recursion: error ~(dt/T)^2/24 = 1e-6; with the finite strain
@@ -332,9 +320,7 @@ def test_maxwell_branch_dissipation_per_cycle() -> None:
         f_grad = np.eye(3)
         f_grad[0, 1] = amplitude * math.sin(omega * time_s)
         x = UNIT_CUBE @ f_grad.T
-        v = np.zeros_like(x)
-        v[:, 0] = amplitude * omega * math.cos(omega * time_s) * UNIT_CUBE[:, 1]
-        f = cube.forces(x, v, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=decay, half_decay=half)
+        f = cube.forces(x, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=decay, half_decay=half)
         applied = -f[0]
         if step > 8 * n_cycle:
             work += 0.5 * float(np.sum((applied + f_prev) * (x - x_prev)))

@@ -25,7 +25,11 @@ import math
 import numba as nb
 import numpy as np
 
-from headform.material import FLOW_REFERENCE_STRESS_PA, mooney_rivlin_kirchhoff
+from headform.material import (
+    FLOW_REFERENCE_STRESS_PA,
+    inverse_cube_root,
+    mooney_rivlin_kirchhoff,
+)
 
 FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """fastmath flags without 'nnan'/'ninf', so NaN checks survive optimisation."""
@@ -97,41 +101,129 @@ def reference_quantities(
     return bbar, vol, gamma
 
 
+LANES = 64
+"""Elements per block of the element array: the force kernel's vector loop runs over the lanes
+of a block, where every quantity is a contiguous row of LANES values."""
+
+# Rows of a block of the element array. The mesh's reference quantities (read-only), the
+# branch's state between steps and the kernel's per-pass scratch share one array, so that every
+# access of the vector loop is a constant offset from one base (LLVM then needs no run-time
+# alias checks, which it will not emit for this many rows).
+ROW_BBAR = 0  # 24 rows: Bbar_a,i at 3 a + i
+ROW_GAMMA = 24  # 32 rows: gamma_k,a at 8 k + a
+ROW_VOL0 = 56
+ROW_KHG = 57  # hourglass stiffness
+ROW_X = 58  # 24 rows: node positions x_a,i at 3 a + i, gathered each pass
+ROW_OVERSTRESS = 82  # 6 rows: h 00 11 22 01 12 02
+ROW_CBAR = 88  # 6 rows: Cbar of the previous step, same order
+ROW_PV = 94  # 9 rows: the branch's P of the previous step, row-major
+ROW_FPREV = 103  # 9 rows: F of the previous step, row-major
+ROW_FORCE = 112  # 24 rows: element nodal forces at 3 a + i
+ROW_JAC = 136
+ROW_ENERGY = 137
+ROW_HOURGLASS = 138
+ROW_VISCOUS = 139
+ROW_DECAY = 140  # exp(-dt/tau) of the branch (per element with the power law)
+ROW_HALF_DECAY = 141  # exp(-dt/2tau)
+N_ROWS = 142
+
+
+def element_array(
+    bbar: np.ndarray, gamma: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
+) -> np.ndarray:
+    """The force kernel's element array at rest: Bbar (ne, 8, 3), gamma (ne, 4, 8), V0 and the
+    hourglass stiffness per element, no overstress, Cbar = F = identity; flat, in blocks of
+    LANES elements (padding lanes have V0 = k = 0 and get no force)."""
+    ne = vol0.shape[0]
+    rows = np.zeros((-(-ne // LANES) * LANES, N_ROWS))
+    rows[:ne, ROW_BBAR : ROW_BBAR + 24] = bbar.reshape(ne, 24)
+    rows[:ne, ROW_GAMMA : ROW_GAMMA + 32] = gamma.reshape(ne, 32)
+    rows[:ne, ROW_VOL0] = vol0
+    rows[:ne, ROW_KHG] = k_hg
+    rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
+    rows[:, [ROW_FPREV, ROW_FPREV + 4, ROW_FPREV + 8]] = 1.0
+    return np.ascontiguousarray(rows.reshape(-1, LANES, N_ROWS).transpose(0, 2, 1)).ravel()
+
+
+def element_rows(elem: np.ndarray, n_elements: int, first: int, count: int) -> np.ndarray:
+    """(n_elements, count) copy of rows ``first .. first + count - 1`` of an element array
+    (e.g. ``ROW_OVERSTRESS``, 6: the branch's overstress per element)."""
+    blocks = elem.reshape(-1, N_ROWS, LANES)[:, first : first + count, :]
+    return blocks.transpose(0, 2, 1).reshape(-1, count)[:n_elements].copy()
+
+
 @nb.njit(cache=True, inline="always")
-def mean_gradient(
-    field: np.ndarray, conn: np.ndarray, bbar: np.ndarray, e: int
+def _gradient_node(
+    b: np.ndarray, i: int, a: int, g: tuple
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Element mean of grad(field): sum_a field_a (x) Bbar_a, row-major 3x3 (the deformation
-    gradient F when ``field`` holds the node positions)."""
-    r00 = r01 = r02 = r10 = r11 = r12 = r20 = r21 = r22 = 0.0
-    for a in range(8):
-        n = conn[e, a]
-        u0 = field[n, 0]
-        u1 = field[n, 1]
-        u2 = field[n, 2]
-        g0 = bbar[e, a, 0]
-        g1 = bbar[e, a, 1]
-        g2 = bbar[e, a, 2]
-        r00 += u0 * g0
-        r01 += u0 * g1
-        r02 += u0 * g2
-        r10 += u1 * g0
-        r11 += u1 * g1
-        r12 += u1 * g2
-        r20 += u2 * g0
-        r21 += u2 * g1
-        r22 += u2 * g2
-    return r00, r01, r02, r10, r11, r12, r20, r21, r22
+    """Add node a's x_a (x) Bbar_a to the element mean gradient (row-major 3x3)."""
+    u0 = b[(ROW_X + 3 * a) * LANES + i]
+    u1 = b[(ROW_X + 3 * a + 1) * LANES + i]
+    u2 = b[(ROW_X + 3 * a + 2) * LANES + i]
+    b0 = b[(ROW_BBAR + 3 * a) * LANES + i]
+    b1 = b[(ROW_BBAR + 3 * a + 1) * LANES + i]
+    b2 = b[(ROW_BBAR + 3 * a + 2) * LANES + i]
+    return (
+        g[0] + u0 * b0, g[1] + u0 * b1, g[2] + u0 * b2,
+        g[3] + u1 * b0, g[4] + u1 * b1, g[5] + u1 * b2,
+        g[6] + u2 * b0, g[7] + u2 * b1, g[8] + u2 * b2,
+    )  # fmt: skip
 
 
-@nb.njit(cache=True, fastmath=FAST)
+@nb.njit(cache=True, inline="always")
+def _hourglass_node(b: np.ndarray, i: int, a: int, q: tuple) -> tuple:
+    """Add node a's gamma_k,a x_a to the four hourglass displacements q_k (k-major, 3 each)."""
+    u0 = b[(ROW_X + 3 * a) * LANES + i]
+    u1 = b[(ROW_X + 3 * a + 1) * LANES + i]
+    u2 = b[(ROW_X + 3 * a + 2) * LANES + i]
+    h0 = b[(ROW_GAMMA + a) * LANES + i]
+    h1 = b[(ROW_GAMMA + 8 + a) * LANES + i]
+    h2 = b[(ROW_GAMMA + 16 + a) * LANES + i]
+    h3 = b[(ROW_GAMMA + 24 + a) * LANES + i]
+    return (
+        q[0] + h0 * u0, q[1] + h0 * u1, q[2] + h0 * u2,
+        q[3] + h1 * u0, q[4] + h1 * u1, q[5] + h1 * u2,
+        q[6] + h2 * u0, q[7] + h2 * u1, q[8] + h2 * u2,
+        q[9] + h3 * u0, q[10] + h3 * u1, q[11] + h3 * u2,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always")
+def _force_node(b: np.ndarray, i: int, a: int, p: tuple, q: tuple) -> None:
+    """Node a's internal force V0 P Bbar_a + sum_k k gamma_k,a q_k (p holds V0 P, q holds k q)."""
+    b0 = b[(ROW_BBAR + 3 * a) * LANES + i]
+    b1 = b[(ROW_BBAR + 3 * a + 1) * LANES + i]
+    b2 = b[(ROW_BBAR + 3 * a + 2) * LANES + i]
+    h0 = b[(ROW_GAMMA + a) * LANES + i]
+    h1 = b[(ROW_GAMMA + 8 + a) * LANES + i]
+    h2 = b[(ROW_GAMMA + 16 + a) * LANES + i]
+    h3 = b[(ROW_GAMMA + 24 + a) * LANES + i]
+    row = (ROW_FORCE + 3 * a) * LANES + i
+    b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9]
+    b[row + LANES] = (
+        p[3] * b0 + p[4] * b1 + p[5] * b2 + h0 * q[1] + h1 * q[4] + h2 * q[7] + h3 * q[10]
+    )
+    b[row + 2 * LANES] = (
+        p[6] * b0 + p[7] * b1 + p[8] * b2 + h0 * q[2] + h1 * q[5] + h2 * q[8] + h3 * q[11]
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def _branch_work(b: np.ndarray, i: int, k: int, pv: float, grad: float) -> float:
+    """Component k of (P_v(t_n-1) + P_v(t_n)) : (F(t_n) - F(t_n-1)); stores P_v and F of t_n."""
+    kp = (ROW_PV + k) * LANES + i
+    kf = (ROW_FPREV + k) * LANES + i
+    work = (b[kp] + pv) * (grad - b[kf])
+    b[kp] = pv
+    b[kf] = grad
+    return work
+
+
+@nb.njit(cache=True, fastmath=FAST, error_model="numpy")
 def element_forces(
     x: np.ndarray,
     conn: np.ndarray,
-    bbar: np.ndarray,
-    gamma: np.ndarray,
-    vol0: np.ndarray,
-    k_hg: np.ndarray,
+    elem: np.ndarray,
     c10: float,
     c01: float,
     bulk: float,
@@ -140,225 +232,228 @@ def element_forces(
     half_decay: float,
     flow_exponent: float,
     dt_over_tau: float,
-    overstress: np.ndarray,
-    cbar_prev: np.ndarray,
-    pv_prev: np.ndarray,
-    f_prev: np.ndarray,
     f: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
 
+    ``elem`` is the elements' array (:func:`element_array`, kept between steps: it carries the
+    branch's state). Three passes: gather the node positions into ``elem`` (scalar), the
+    constitutive update of every element (a loop over the LANES of each block with no
+    data-dependent control flow, which LLVM vectorises), scatter the element forces and sum the
+    energies (scalar).
+
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
-    exp(-dt/2tau)``) updates its per-element overstress ``overstress`` (ne, 6: 00 11 22 01 12 02)
-    from the change of the isochoric right Cauchy-Green tensor since ``cbar_prev`` (ne, 6). With
+    exp(-dt/2tau)``) updates its overstress (second Piola-Kirchhoff, ROW_OVERSTRESS) from the
+    change of the isochoric right Cauchy-Green tensor since the last step (ROW_CBAR). With
     ``flow_exponent`` m != 1 the relaxation time depends on the overstress (power-law flow, see
-    :mod:`headform.material`): ``decay`` and ``half_decay`` are then recomputed per element from
-    ``dt_over_tau = dt / tau0`` and the overstress of the previous step.
-    ``pv_prev`` and ``f_prev`` (ne, 9) keep the branch's first Piola-Kirchhoff stress and the
-    deformation gradient of the previous step, so that the branch's work over the step that just
-    ended is exact to second order. Returns (strain energy J, hourglass energy J, that work J,
-    smallest element J). A non-positive smallest J means an inverted element; the caller stops
-    the run.
+    :mod:`headform.material`): the decay is then computed per element from ``dt_over_tau = dt /
+    tau0`` and the overstress of the previous step. ROW_PV and ROW_FPREV keep the branch's
+    first Piola-Kirchhoff stress and the deformation gradient of the previous step, so that the
+    branch's work over the step that just ended is exact to second order. Returns (strain
+    energy J, hourglass energy J, that work J, smallest element J). A non-positive smallest J
+    means an inverted element (its forces are left out); the caller stops the run.
     """
-    w_total = 0.0
-    e_hg = 0.0
-    w_visc = 0.0
-    j_min = 1e30
-    for e in range(conn.shape[0]):
-        f00, f01, f02, f10, f11, f12, f20, f21, f22 = mean_gradient(x, conn, bbar, e)
-        t00, t11, t22, t01, t12, t02, w, jac = mooney_rivlin_kirchhoff(
-            f00, f01, f02, f10, f11, f12, f20, f21, f22, c10, c01, bulk
-        )
-        if jac < j_min:
-            j_min = jac
-        if jac <= 0.0:
-            continue
-        # inverse of F via cofactors
-        inv_j = 1.0 / jac
-        i00 = (f11 * f22 - f12 * f21) * inv_j
-        i01 = (f02 * f21 - f01 * f22) * inv_j
-        i02 = (f01 * f12 - f02 * f11) * inv_j
-        i10 = (f12 * f20 - f10 * f22) * inv_j
-        i11 = (f00 * f22 - f02 * f20) * inv_j
-        i12 = (f02 * f10 - f00 * f12) * inv_j
-        i20 = (f10 * f21 - f11 * f20) * inv_j
-        i21 = (f01 * f20 - f00 * f21) * inv_j
-        i22 = (f00 * f11 - f01 * f10) * inv_j
-        if g_relax > 0.0:
-            # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
-            j23 = math.pow(jac, -2.0 / 3.0)
-            c00 = j23 * (f00 * f00 + f10 * f10 + f20 * f20)
-            c11 = j23 * (f01 * f01 + f11 * f11 + f21 * f21)
-            c22 = j23 * (f02 * f02 + f12 * f12 + f22 * f22)
-            c01_ = j23 * (f00 * f01 + f10 * f11 + f20 * f21)
-            c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
-            c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
-            # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 (Cbar - Cbar_old)
+    ne = conn.shape[0]
+    visc = g_relax > 0.0
+    power_law = flow_exponent != 1.0
+    for e in range(ne):
+        base = (e // LANES) * N_ROWS * LANES + e % LANES
+        for a in range(8):
+            n = conn[e, a]
+            for k in range(3):
+                elem[base + (ROW_X + 3 * a + k) * LANES] = x[n, k]
+        if visc:
             e_decay = decay
             e_half = half_decay
-            if flow_exponent != 1.0:
+            if power_law:
                 # power-law flow: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1)
-                s2 = (
-                    overstress[e, 0] ** 2 + overstress[e, 1] ** 2 + overstress[e, 2] ** 2
-                    + 2.0 * (overstress[e, 3] ** 2 + overstress[e, 4] ** 2
-                             + overstress[e, 5] ** 2)
-                )  # fmt: skip
+                s2 = 0.0
+                for k in range(6):
+                    h = elem[base + (ROW_OVERSTRESS + k) * LANES]
+                    s2 += h * h if k < 3 else 2.0 * h * h
                 e_decay = 1.0
                 if s2 > 0.0:
                     ratio2 = s2 * (1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA))
                     rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(ratio2))
                     e_decay = math.exp(-rate)
                 e_half = math.sqrt(e_decay)
-            hg = e_half * g_relax
-            h00 = e_decay * overstress[e, 0] + hg * (c00 - cbar_prev[e, 0])
-            h11 = e_decay * overstress[e, 1] + hg * (c11 - cbar_prev[e, 1])
-            h22 = e_decay * overstress[e, 2] + hg * (c22 - cbar_prev[e, 2])
-            h01 = e_decay * overstress[e, 3] + hg * (c01_ - cbar_prev[e, 3])
-            h12 = e_decay * overstress[e, 4] + hg * (c12_ - cbar_prev[e, 4])
-            h02 = e_decay * overstress[e, 5] + hg * (c02_ - cbar_prev[e, 5])
-            overstress[e, 0] = h00
-            overstress[e, 1] = h11
-            overstress[e, 2] = h22
-            overstress[e, 3] = h01
-            overstress[e, 4] = h12
-            overstress[e, 5] = h02
-            cbar_prev[e, 0] = c00
-            cbar_prev[e, 1] = c11
-            cbar_prev[e, 2] = c22
-            cbar_prev[e, 3] = c01_
-            cbar_prev[e, 4] = c12_
-            cbar_prev[e, 5] = c02_
-            # push forward: tau_v = dev(F h F^T)
-            m00 = f00 * h00 + f01 * h01 + f02 * h02
-            m01 = f00 * h01 + f01 * h11 + f02 * h12
-            m02 = f00 * h02 + f01 * h12 + f02 * h22
-            m10 = f10 * h00 + f11 * h01 + f12 * h02
-            m11 = f10 * h01 + f11 * h11 + f12 * h12
-            m12 = f10 * h02 + f11 * h12 + f12 * h22
-            m20 = f20 * h00 + f21 * h01 + f22 * h02
-            m21 = f20 * h01 + f21 * h11 + f22 * h12
-            m22 = f20 * h02 + f21 * h12 + f22 * h22
-            v00 = m00 * f00 + m01 * f01 + m02 * f02
-            v11 = m10 * f10 + m11 * f11 + m12 * f12
-            v22 = m20 * f20 + m21 * f21 + m22 * f22
-            v01 = m00 * f10 + m01 * f11 + m02 * f12
-            v12 = m10 * f20 + m11 * f21 + m12 * f22
-            v02 = m00 * f20 + m01 * f21 + m02 * f22
-            tr = (v00 + v11 + v22) / 3.0
-            v00 -= tr
-            v11 -= tr
-            v22 -= tr
-            t00 += v00
-            t11 += v11
-            t22 += v22
-            t01 += v01
-            t12 += v12
-            t02 += v02
-            # work of the branch over the step that just ended, trapezoidal in the stress:
-            # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
-            n00 = v00 * i00 + v01 * i01 + v02 * i02
-            n01 = v00 * i10 + v01 * i11 + v02 * i12
-            n02 = v00 * i20 + v01 * i21 + v02 * i22
-            n10 = v01 * i00 + v11 * i01 + v12 * i02
-            n11 = v01 * i10 + v11 * i11 + v12 * i12
-            n12 = v01 * i20 + v11 * i21 + v12 * i22
-            n20 = v02 * i00 + v12 * i01 + v22 * i02
-            n21 = v02 * i10 + v12 * i11 + v22 * i12
-            n22 = v02 * i20 + v12 * i21 + v22 * i22
-            w_visc += (
-                0.5 * vol0[e] * (
-                    (pv_prev[e, 0] + n00) * (f00 - f_prev[e, 0])
-                    + (pv_prev[e, 1] + n01) * (f01 - f_prev[e, 1])
-                    + (pv_prev[e, 2] + n02) * (f02 - f_prev[e, 2])
-                    + (pv_prev[e, 3] + n10) * (f10 - f_prev[e, 3])
-                    + (pv_prev[e, 4] + n11) * (f11 - f_prev[e, 4])
-                    + (pv_prev[e, 5] + n12) * (f12 - f_prev[e, 5])
-                    + (pv_prev[e, 6] + n20) * (f20 - f_prev[e, 6])
-                    + (pv_prev[e, 7] + n21) * (f21 - f_prev[e, 7])
-                    + (pv_prev[e, 8] + n22) * (f22 - f_prev[e, 8])
+            elem[base + ROW_DECAY * LANES] = e_decay
+            elem[base + ROW_HALF_DECAY * LANES] = e_half
+    zero9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    zero12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for blk in range((ne + LANES - 1) // LANES):
+        b = elem[blk * N_ROWS * LANES : (blk + 1) * N_ROWS * LANES]
+        for i in range(LANES):
+            g = _gradient_node(b, i, 0, zero9)
+            g = _gradient_node(b, i, 1, g)
+            g = _gradient_node(b, i, 2, g)
+            g = _gradient_node(b, i, 3, g)
+            g = _gradient_node(b, i, 4, g)
+            g = _gradient_node(b, i, 5, g)
+            g = _gradient_node(b, i, 6, g)
+            g = _gradient_node(b, i, 7, g)
+            f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+            cof00 = f11 * f22 - f12 * f21
+            cof01 = f12 * f20 - f10 * f22
+            cof02 = f10 * f21 - f11 * f20
+            jac = f00 * cof00 + f01 * cof01 + f02 * cof02
+            b[ROW_JAC * LANES + i] = jac
+            ok = jac > 0.0
+            js = jac if ok else 1.0  # inverted (or padding) lanes: finite values, no force
+            okf = 1.0 if ok else 0.0
+            t00, t11, t22, t01, t12, t02, wd, _ = mooney_rivlin_kirchhoff(
+                f00, f01, f02, f10, f11, f12, f20, f21, f22, c10, c01, bulk
+            )
+            # inverse of F via cofactors
+            inv_j = 1.0 / js
+            i00 = cof00 * inv_j
+            i01 = (f02 * f21 - f01 * f22) * inv_j
+            i02 = (f01 * f12 - f02 * f11) * inv_j
+            i10 = cof01 * inv_j
+            i11 = (f00 * f22 - f02 * f20) * inv_j
+            i12 = (f02 * f10 - f00 * f12) * inv_j
+            i20 = cof02 * inv_j
+            i21 = (f01 * f20 - f00 * f21) * inv_j
+            i22 = (f00 * f11 - f01 * f10) * inv_j
+            v0 = b[ROW_VOL0 * LANES + i] * okf
+            if visc:
+                # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
+                y = inverse_cube_root(js)
+                j23 = y * y
+                c00 = j23 * (f00 * f00 + f10 * f10 + f20 * f20)
+                c11 = j23 * (f01 * f01 + f11 * f11 + f21 * f21)
+                c22 = j23 * (f02 * f02 + f12 * f12 + f22 * f22)
+                c01_ = j23 * (f00 * f01 + f10 * f11 + f20 * f21)
+                c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
+                c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
+                # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
+                e_decay = b[ROW_DECAY * LANES + i]
+                hg = b[ROW_HALF_DECAY * LANES + i] * g_relax
+                o = ROW_OVERSTRESS * LANES + i
+                cb = ROW_CBAR * LANES + i
+                h00 = e_decay * b[o] + hg * (c00 - b[cb])
+                h11 = e_decay * b[o + LANES] + hg * (c11 - b[cb + LANES])
+                h22 = e_decay * b[o + 2 * LANES] + hg * (c22 - b[cb + 2 * LANES])
+                h01 = e_decay * b[o + 3 * LANES] + hg * (c01_ - b[cb + 3 * LANES])
+                h12 = e_decay * b[o + 4 * LANES] + hg * (c12_ - b[cb + 4 * LANES])
+                h02 = e_decay * b[o + 5 * LANES] + hg * (c02_ - b[cb + 5 * LANES])
+                b[o] = h00
+                b[o + LANES] = h11
+                b[o + 2 * LANES] = h22
+                b[o + 3 * LANES] = h01
+                b[o + 4 * LANES] = h12
+                b[o + 5 * LANES] = h02
+                b[cb] = c00
+                b[cb + LANES] = c11
+                b[cb + 2 * LANES] = c22
+                b[cb + 3 * LANES] = c01_
+                b[cb + 4 * LANES] = c12_
+                b[cb + 5 * LANES] = c02_
+                # push forward: tau_v = dev(F h F^T)
+                m00 = f00 * h00 + f01 * h01 + f02 * h02
+                m01 = f00 * h01 + f01 * h11 + f02 * h12
+                m02 = f00 * h02 + f01 * h12 + f02 * h22
+                m10 = f10 * h00 + f11 * h01 + f12 * h02
+                m11 = f10 * h01 + f11 * h11 + f12 * h12
+                m12 = f10 * h02 + f11 * h12 + f12 * h22
+                m20 = f20 * h00 + f21 * h01 + f22 * h02
+                m21 = f20 * h01 + f21 * h11 + f22 * h12
+                m22 = f20 * h02 + f21 * h12 + f22 * h22
+                v00 = m00 * f00 + m01 * f01 + m02 * f02
+                v11 = m10 * f10 + m11 * f11 + m12 * f12
+                v22 = m20 * f20 + m21 * f21 + m22 * f22
+                v01 = m00 * f10 + m01 * f11 + m02 * f12
+                v12 = m10 * f20 + m11 * f21 + m12 * f22
+                v02 = m00 * f20 + m01 * f21 + m02 * f22
+                tr = (v00 + v11 + v22) / 3.0
+                v00 -= tr
+                v11 -= tr
+                v22 -= tr
+                t00 += v00
+                t11 += v11
+                t22 += v22
+                t01 += v01
+                t12 += v12
+                t02 += v02
+                # work of the branch over the step that just ended, trapezoidal in the stress:
+                # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
+                pv = (
+                    v00 * i00 + v01 * i01 + v02 * i02,
+                    v00 * i10 + v01 * i11 + v02 * i12,
+                    v00 * i20 + v01 * i21 + v02 * i22,
+                    v01 * i00 + v11 * i01 + v12 * i02,
+                    v01 * i10 + v11 * i11 + v12 * i12,
+                    v01 * i20 + v11 * i21 + v12 * i22,
+                    v02 * i00 + v12 * i01 + v22 * i02,
+                    v02 * i10 + v12 * i11 + v22 * i12,
+                    v02 * i20 + v12 * i21 + v22 * i22,
                 )
+                viscous = (
+                    _branch_work(b, i, 0, pv[0], f00) + _branch_work(b, i, 1, pv[1], f01)
+                    + _branch_work(b, i, 2, pv[2], f02) + _branch_work(b, i, 3, pv[3], f10)
+                    + _branch_work(b, i, 4, pv[4], f11) + _branch_work(b, i, 5, pv[5], f12)
+                    + _branch_work(b, i, 6, pv[6], f20) + _branch_work(b, i, 7, pv[7], f21)
+                    + _branch_work(b, i, 8, pv[8], f22)
+                )  # fmt: skip
+                b[ROW_VISCOUS * LANES + i] = 0.5 * v0 * viscous
+            # first Piola-Kirchhoff P = tau F^-T, times V0
+            p = (
+                (t00 * i00 + t01 * i01 + t02 * i02) * v0,
+                (t00 * i10 + t01 * i11 + t02 * i12) * v0,
+                (t00 * i20 + t01 * i21 + t02 * i22) * v0,
+                (t01 * i00 + t11 * i01 + t12 * i02) * v0,
+                (t01 * i10 + t11 * i11 + t12 * i12) * v0,
+                (t01 * i20 + t11 * i21 + t12 * i22) * v0,
+                (t02 * i00 + t12 * i01 + t22 * i02) * v0,
+                (t02 * i10 + t12 * i11 + t22 * i12) * v0,
+                (t02 * i20 + t12 * i21 + t22 * i22) * v0,
+            )
+            b[ROW_ENERGY * LANES + i] = v0 * wd
+            # hourglass "displacements" q_k = sum_a gamma_k,a x_a
+            q = _hourglass_node(b, i, 0, zero12)
+            q = _hourglass_node(b, i, 1, q)
+            q = _hourglass_node(b, i, 2, q)
+            q = _hourglass_node(b, i, 3, q)
+            q = _hourglass_node(b, i, 4, q)
+            q = _hourglass_node(b, i, 5, q)
+            q = _hourglass_node(b, i, 6, q)
+            q = _hourglass_node(b, i, 7, q)
+            kh = b[ROW_KHG * LANES + i] * okf
+            q2 = (
+                q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] + q[4] * q[4] + q[5] * q[5]
+                + q[6] * q[6] + q[7] * q[7] + q[8] * q[8] + q[9] * q[9] + q[10] * q[10]
+                + q[11] * q[11]
             )  # fmt: skip
-            pv_prev[e, 0] = n00
-            pv_prev[e, 1] = n01
-            pv_prev[e, 2] = n02
-            pv_prev[e, 3] = n10
-            pv_prev[e, 4] = n11
-            pv_prev[e, 5] = n12
-            pv_prev[e, 6] = n20
-            pv_prev[e, 7] = n21
-            pv_prev[e, 8] = n22
-            f_prev[e, 0] = f00
-            f_prev[e, 1] = f01
-            f_prev[e, 2] = f02
-            f_prev[e, 3] = f10
-            f_prev[e, 4] = f11
-            f_prev[e, 5] = f12
-            f_prev[e, 6] = f20
-            f_prev[e, 7] = f21
-            f_prev[e, 8] = f22
-        # first Piola-Kirchhoff P = tau F^-T
-        p00 = t00 * i00 + t01 * i01 + t02 * i02
-        p01 = t00 * i10 + t01 * i11 + t02 * i12
-        p02 = t00 * i20 + t01 * i21 + t02 * i22
-        p10 = t01 * i00 + t11 * i01 + t12 * i02
-        p11 = t01 * i10 + t11 * i11 + t12 * i12
-        p12 = t01 * i20 + t11 * i21 + t12 * i22
-        p20 = t02 * i00 + t12 * i01 + t22 * i02
-        p21 = t02 * i10 + t12 * i11 + t22 * i12
-        p22 = t02 * i20 + t12 * i21 + t22 * i22
-        v0 = vol0[e]
-        w_total += v0 * w
-        # hourglass "displacements" q_k = sum_a gamma_k,a x_a
-        kh = k_hg[e]
-        q00 = 0.0
-        q01 = 0.0
-        q02 = 0.0
-        q10 = 0.0
-        q11 = 0.0
-        q12 = 0.0
-        q20 = 0.0
-        q21 = 0.0
-        q22 = 0.0
-        q30 = 0.0
-        q31 = 0.0
-        q32 = 0.0
+            b[ROW_HOURGLASS * LANES + i] = 0.5 * kh * q2
+            kq = (
+                kh * q[0], kh * q[1], kh * q[2], kh * q[3], kh * q[4], kh * q[5],
+                kh * q[6], kh * q[7], kh * q[8], kh * q[9], kh * q[10], kh * q[11],
+            )  # fmt: skip
+            _force_node(b, i, 0, p, kq)
+            _force_node(b, i, 1, p, kq)
+            _force_node(b, i, 2, p, kq)
+            _force_node(b, i, 3, p, kq)
+            _force_node(b, i, 4, p, kq)
+            _force_node(b, i, 5, p, kq)
+            _force_node(b, i, 6, p, kq)
+            _force_node(b, i, 7, p, kq)
+    w_total = 0.0
+    e_hg = 0.0
+    w_visc = 0.0
+    j_min = 1e30
+    for e in range(ne):
+        base = (e // LANES) * N_ROWS * LANES + e % LANES
+        jac = elem[base + ROW_JAC * LANES]
+        if jac < j_min:
+            j_min = jac
+        w_total += elem[base + ROW_ENERGY * LANES]
+        e_hg += elem[base + ROW_HOURGLASS * LANES]
+        if visc:
+            w_visc += elem[base + ROW_VISCOUS * LANES]
         for a in range(8):
             n = conn[e, a]
-            x0 = x[n, 0]
-            x1 = x[n, 1]
-            x2 = x[n, 2]
-            h0 = gamma[e, 0, a]
-            h1 = gamma[e, 1, a]
-            h2 = gamma[e, 2, a]
-            h3 = gamma[e, 3, a]
-            q00 += h0 * x0
-            q01 += h0 * x1
-            q02 += h0 * x2
-            q10 += h1 * x0
-            q11 += h1 * x1
-            q12 += h1 * x2
-            q20 += h2 * x0
-            q21 += h2 * x1
-            q22 += h2 * x2
-            q30 += h3 * x0
-            q31 += h3 * x1
-            q32 += h3 * x2
-        e_hg += 0.5 * kh * (
-            q00 * q00 + q01 * q01 + q02 * q02 + q10 * q10 + q11 * q11 + q12 * q12
-            + q20 * q20 + q21 * q21 + q22 * q22 + q30 * q30 + q31 * q31 + q32 * q32
-        )  # fmt: skip
-        for a in range(8):
-            n = conn[e, a]
-            g0 = bbar[e, a, 0] * v0
-            g1 = bbar[e, a, 1] * v0
-            g2 = bbar[e, a, 2] * v0
-            h0 = gamma[e, 0, a] * kh
-            h1 = gamma[e, 1, a] * kh
-            h2 = gamma[e, 2, a] * kh
-            h3 = gamma[e, 3, a] * kh
-            f[n, 0] -= p00 * g0 + p01 * g1 + p02 * g2 + h0 * q00 + h1 * q10 + h2 * q20 + h3 * q30
-            f[n, 1] -= p10 * g0 + p11 * g1 + p12 * g2 + h0 * q01 + h1 * q11 + h2 * q21 + h3 * q31
-            f[n, 2] -= p20 * g0 + p21 * g1 + p22 * g2 + h0 * q02 + h1 * q12 + h2 * q22 + h3 * q32
+            for k in range(3):
+                f[n, k] -= elem[base + (ROW_FORCE + 3 * a + k) * LANES]
     return w_total, e_hg, w_visc, j_min
 
 

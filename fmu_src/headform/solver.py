@@ -19,7 +19,7 @@ import numpy as np
 
 from headform import integrator as itg
 from headform.contact import surface_points
-from headform.element import hourglass_stiffness, reference_quantities
+from headform.element import element_array, hourglass_stiffness, reference_quantities
 from headform.material import dilatational_wave_speed_m_per_s
 from headform.mesh import SkinMesh, build_skin_mesh
 from headform.params import (
@@ -214,10 +214,9 @@ class Simulation:
             "v": np.ascontiguousarray(v),
             "f": np.zeros_like(x),
             "f_tan": np.zeros((pt_nodes.shape[0], 2)),
-            "overstress": np.zeros((mesh.n_elements, 6)),
-            "pv_prev": np.zeros((mesh.n_elements, 9)),
-            "f_prev": np.tile(np.eye(3).ravel(), (mesh.n_elements, 1)),
-            "cbar_prev": np.tile([1.0, 1.0, 1.0, 0.0, 0.0, 0.0], (mesh.n_elements, 1)),
+            "elem": element_array(
+                bbar, gamma, vol0, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
+            ),
             "rb_pos": rb_pos,
             "rb_vel": v_lin.copy(),
             "rb_q": q0,
@@ -237,10 +236,6 @@ class Simulation:
             "pt_offset": pt_offset,
             "k_contact": k_contact,
             "conn": mesh.hexes,
-            "bbar": np.ascontiguousarray(bbar),
-            "gamma": np.ascontiguousarray(gamma),
-            "vol0": vol0,
-            "k_hg": hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient),
             "material": np.array(
                 [
                     p.skin_c10_pa,
@@ -299,9 +294,7 @@ class Simulation:
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
             c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["conn"], c["bbar"], c["gamma"],
-            c["vol0"], c["k_hg"], c["material"], a["overstress"], a["cbar_prev"], a["pv_prev"],
-            a["f_prev"],
+            c["conn"], a["elem"], c["material"],
             a["rb_pos"], a["rb_vel"], a["rb_q"],
             a["rb_mom"], c["rb_inertia"], c["rb_inv_inertia"], c["rb_param"], c["accel_r"],
             c["centre_r"], a["acc"], a["hist"], *self._scratch,
