@@ -35,6 +35,8 @@ import textwrap
 import time
 from pathlib import Path
 
+import numba
+
 from headform import element as element_module
 from headform import integrator as itg
 from headform.params import DropConditions, preset
@@ -237,12 +239,29 @@ def core_peak_gflops() -> tuple[float, float]:
     return ghz, ghz * FMA_UNITS_PER_CORE * DOUBLES_PER_VECTOR * FLOPS_PER_FMA
 
 
+def vector_instructions() -> dict[str, int]:
+    """Packed double-precision instructions in the compiled force kernel, by register width: a
+    count near zero means LLVM no longer vectorises its element loop. The kernel is compiled
+    afresh with its own options (a kernel loaded from numba's cache carries no assembly)."""
+    kernel = element_module.element_forces
+    options = {k: v for k, v in kernel.targetoptions.items() if k != "cache"}
+    fresh = numba.njit(**options)(kernel.py_func)
+    sim = Simulation(preset("adult"), DropConditions(drop_height_m=0.376))
+    fresh(*_kernel_arguments(sim, None))
+    asm = "\n".join(fresh.inspect_asm().values())
+    return {
+        f"packed_{reg}_instructions": len(re.findall(rf"pd\s+%{reg}", asm))
+        for reg in ("xmm", "ymm", "zmm")
+    }
+
+
 def run(repeats: int = 10) -> dict[str, float]:
     """All figures of the benchmark as a dict."""
     figures: dict[str, float] = {}
     figures.update(compile_times())
     figures.update(drop_times(repeats))
     figures.update(force_pass_times())
+    figures.update(vector_instructions())
     flops = flop_counts()
     ghz, peak = core_peak_gflops()
     figures["flops_per_element_elastic"] = flops["elastic"]
@@ -283,7 +302,9 @@ def main() -> None:
         ("  elastic only", figures["ns_per_element_elastic"], "ns"),
         ("flops per element (static count)", figures["flops_per_element_viscoelastic"], ""),
         ("  elastic only", figures["flops_per_element_elastic"], ""),
-        ("  plus pow/sqrt calls", figures["pow_sqrt_per_element"], ""),
+        ("  plus exp/log/sqrt calls (power law)", figures["pow_sqrt_per_element"], ""),
+        ("packed ymm / zmm instructions in kernel", figures["packed_ymm_instructions"], ""),
+        ("  zmm", figures["packed_zmm_instructions"], ""),
         ("achieved, viscoelastic pass", figures["gflops_viscoelastic"], "GFLOP/s"),
         ("core peak (clock x 2 FMA x 8 x 2)", figures["core_peak_gflops"], "GFLOP/s"),
         ("fraction of peak", 100.0 * figures["fraction_of_peak_viscoelastic"], "%"),

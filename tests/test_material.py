@@ -26,6 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from headform.material import (
     dilatational_wave_speed_m_per_s,
+    inverse_cube_root,
     mooney_rivlin_kirchhoff,
     uniaxial_nominal_stress_incompressible,
 )
@@ -178,3 +179,13 @@ def test_unstable_constants_rejected(c10: float, c01: float) -> None:
     with pytest.raises(InvalidParameterError) as info:
         check_mooney_rivlin_stable(c10, c01)
     assert "skin_c10_pa" in str(info.value)
+
+
+def test_inverse_cube_root_is_exact_over_any_volume_change_a_skin_reaches() -> None:
+    """Newton's method from 3 / (j + 2), which lies below j^(-1/3) for every j: the iterates
+    rise to the root, and 8 of them are exact to 4e-14 over 0.05 <= j <= 20."""
+    j = np.concatenate([np.geomspace(0.05, 1.0, 400), np.geomspace(1.0, 20.0, 400)])
+    exact = j ** (-1.0 / 3.0)
+    assert np.all(3.0 / (j + 2.0) <= exact * (1.0 + 1e-15))
+    got = np.array([inverse_cube_root(v) for v in j])
+    np.testing.assert_allclose(got, exact, rtol=5e-14)
