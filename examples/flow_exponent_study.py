@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -26,6 +25,7 @@ from pathlib import Path
 from headform.calibration import calibrated_validation
 from headform.params import DropConditions, preset
 from headform.solver import simulate_drop
+from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"
 MESH_HEIGHTS_M = (0.2, 0.3, 0.376, 0.5, 0.7, 0.95)
@@ -180,21 +180,10 @@ def flow_exponent_study(
     show_plot: bool = False,
 ) -> dict[str, object]:
     """Run the study, write study.json, study.md and errors.png to ``out_dir``, return it."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         results = list(pool.map(_series, series))
     study = {"series": results, "mesh": mesh_error_by_height(mesh_heights_m)}
-    (out / "study.json").write_text(json.dumps(study, indent=2) + "\n")
-    (out / "study.md").write_text(markdown(study))
-    plot(study, out / "errors.png")
-    if show_plot:
-        import matplotlib.image as mpimg
-        import matplotlib.pyplot as plt
-
-        plt.imshow(mpimg.imread(out / "errors.png"))
-        plt.axis("off")
-        plt.show()
+    write_study(Path(out_dir), study, markdown, plot, show_plot)
     return study
 
 

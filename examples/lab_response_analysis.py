@@ -25,7 +25,6 @@ coefficient, independent of the contact size.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -37,6 +36,7 @@ from scipy.optimize import least_squares
 from headform.metrics import impact_metrics
 from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2
 from headform.seed_data import lab_drops
+from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "lab_response"
 MASS_KG = 4.5
@@ -201,16 +201,7 @@ def lab_response_analysis(
         "lab_peak_speed_exponent": lab_speed_exponent(),
         "laws": [fit_law(*law) for law in laws],
     }
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "study.json").write_text(json.dumps(study, indent=2) + "\n")
-    (out_dir / "study.md").write_text(markdown(study))
-    plot(study, out_dir / "errors.png")
-    if show_plot:
-        import matplotlib.pyplot as plt
-
-        plt.imshow(plt.imread(out_dir / "errors.png"))
-        plt.axis("off")
-        plt.show()
+    write_study(out_dir, study, markdown, plot, show_plot)
     return study
 
 

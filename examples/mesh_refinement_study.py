@@ -13,13 +13,13 @@ compared with the same drop on ``mesh_level=3`` (16,200 elements, within 0.3 % o
 
 from __future__ import annotations
 
-import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from headform.params import DropConditions, preset
 from headform.solver import simulate_drop
+from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "mesh_refinement"
 HEIGHTS_M = (0.2, 0.3, 0.376, 0.5, 0.7, 0.95)
@@ -127,16 +127,7 @@ def mesh_refinement_study(
         "reference_peak_g": reference,
         "meshes": rows,
     }
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "study.json").write_text(json.dumps(study, indent=2) + "\n")
-    (out_dir / "study.md").write_text(markdown(study))
-    plot(study, out_dir / "errors.png")
-    if show_plot:
-        import matplotlib.pyplot as plt
-
-        plt.imshow(plt.imread(out_dir / "errors.png"))
-        plt.axis("off")
-        plt.show()
+    write_study(out_dir, study, markdown, plot, show_plot)
     return study
 
 

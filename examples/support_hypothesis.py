@@ -21,7 +21,6 @@ certification drops of both headforms with the fitted skin on a rigid plate (the
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -30,6 +29,7 @@ from pathlib import Path
 from headform.calibration import calibrated_validation
 from headform.params import preset
 from headform.protocols import certification
+from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "support_hypothesis"
 PLATE_MASS_KG = 5.0
@@ -102,9 +102,7 @@ def support_hypothesis(
     with ProcessPoolExecutor(max_workers=workers) as pool:
         series = list(pool.map(support_series, supports))
     study = {"plate_mass_kg": PLATE_MASS_KG, "series": series}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "study.json").write_text(json.dumps(study, indent=2) + "\n")
-    (out_dir / "study.md").write_text(markdown(study))
+    write_study(out_dir, study, markdown)
     return study
 
 

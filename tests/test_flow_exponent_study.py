@@ -4,25 +4,18 @@ the speed dependence of the model calibrated on the 376 mm drop (seed Table 5)."
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from example_helpers import import_example
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from flow_exponent_study import flow_exponent_study
-    finally:
-        sys.path.remove(str(ROOT / "examples"))
+    flow_exponent_study = import_example("flow_exponent_study").flow_exponent_study
     out = tmp_path_factory.mktemp("flow_exponent")
-    result = flow_exponent_study(
-        out, series=((1.0, 1, 1.5e8), (6.0, 1, 1.5e8)), mesh_heights_m=()
-    )
+    result = flow_exponent_study(out, series=((1.0, 1, 1.5e8), (6.0, 1, 1.5e8)), mesh_heights_m=())
     return result, out
 
 

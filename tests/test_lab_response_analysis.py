@@ -5,22 +5,16 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from example_helpers import import_example
 
 
 @pytest.fixture(scope="module")
 def analysis() -> object:
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        import lab_response_analysis
-    finally:
-        sys.path.remove(str(ROOT / "examples"))
-    return lab_response_analysis
+    return import_example("lab_response_analysis")
 
 
 @pytest.fixture(scope="module")

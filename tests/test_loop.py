@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from example_helpers import import_example
 from headform.iso_mme import write_iso_mme
 from headform.loop import (
     LoopConfig,
@@ -203,13 +204,7 @@ def test_cli_loop_writes_the_report(tmp_path: Path, capsys) -> None:
 
 
 def test_close_the_loop_example(tmp_path: Path) -> None:
-    import sys
-
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from close_the_loop import close_the_loop
-    finally:
-        sys.path.remove(str(ROOT / "examples"))
+    close_the_loop = import_example("close_the_loop").close_the_loop
     report = close_the_loop(tmp_path, hidden="filter_mismatch", show_plot=False,
                             effects=("filter_mismatch", "sensor_mount_resonance"))  # fmt: skip
     assert report["effect"] == "filter_mismatch"

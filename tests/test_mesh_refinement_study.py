@@ -3,21 +3,16 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from example_helpers import import_example
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from mesh_refinement_study import mesh_refinement_study
-    finally:
-        sys.path.remove(str(ROOT / "examples"))
+    mesh_refinement_study = import_example("mesh_refinement_study").mesh_refinement_study
     out = tmp_path_factory.mktemp("mesh_refinement")
     result = mesh_refinement_study(
         out, meshes=((10, 2), (10, 4), (14, 2)), heights_m=(0.2, 0.376), reference_level=2

@@ -5,21 +5,16 @@ a rigid plate."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from example_helpers import import_example
 
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from support_hypothesis import support_hypothesis
-    finally:
-        sys.path.remove(str(ROOT / "examples"))
+    support_hypothesis = import_example("support_hypothesis").support_hypothesis
     out = tmp_path_factory.mktemp("support_hypothesis")
     return support_hypothesis(out, supports=((1.0e7, 0.5),), workers=1), out
 
