@@ -153,16 +153,23 @@ def element_rows(elem: np.ndarray, n_elements: int, first: int, count: int) -> n
 
 
 @nb.njit(cache=True, inline="always")
-def _gradient_node(
-    b: np.ndarray, i: int, a: int, g: tuple
-) -> tuple[float, float, float, float, float, float, float, float, float]:
+def _row3(b: np.ndarray, i: int, first: int) -> tuple[float, float, float]:
+    """Lane i of rows first, first + 1, first + 2 of a block (a node's x or Bbar)."""
+    return b[first * LANES + i], b[(first + 1) * LANES + i], b[(first + 2) * LANES + i]
+
+
+@nb.njit(cache=True, inline="always")
+def _gamma(b: np.ndarray, i: int, a: int) -> tuple[float, float, float, float]:
+    """Lane i of the four hourglass vectors' entries of node a."""
+    r = (ROW_GAMMA + a) * LANES + i
+    return b[r], b[r + 8 * LANES], b[r + 16 * LANES], b[r + 24 * LANES]
+
+
+@nb.njit(cache=True, inline="always")
+def _gradient_node(b: np.ndarray, i: int, a: int, g: tuple) -> tuple:
     """Add node a's x_a (x) Bbar_a to the element mean gradient (row-major 3x3)."""
-    u0 = b[(ROW_X + 3 * a) * LANES + i]
-    u1 = b[(ROW_X + 3 * a + 1) * LANES + i]
-    u2 = b[(ROW_X + 3 * a + 2) * LANES + i]
-    b0 = b[(ROW_BBAR + 3 * a) * LANES + i]
-    b1 = b[(ROW_BBAR + 3 * a + 1) * LANES + i]
-    b2 = b[(ROW_BBAR + 3 * a + 2) * LANES + i]
+    u0, u1, u2 = _row3(b, i, ROW_X + 3 * a)
+    b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
     return (
         g[0] + u0 * b0, g[1] + u0 * b1, g[2] + u0 * b2,
         g[3] + u1 * b0, g[4] + u1 * b1, g[5] + u1 * b2,
@@ -173,13 +180,8 @@ def _gradient_node(
 @nb.njit(cache=True, inline="always")
 def _hourglass_node(b: np.ndarray, i: int, a: int, q: tuple) -> tuple:
     """Add node a's gamma_k,a x_a to the four hourglass displacements q_k (k-major, 3 each)."""
-    u0 = b[(ROW_X + 3 * a) * LANES + i]
-    u1 = b[(ROW_X + 3 * a + 1) * LANES + i]
-    u2 = b[(ROW_X + 3 * a + 2) * LANES + i]
-    h0 = b[(ROW_GAMMA + a) * LANES + i]
-    h1 = b[(ROW_GAMMA + 8 + a) * LANES + i]
-    h2 = b[(ROW_GAMMA + 16 + a) * LANES + i]
-    h3 = b[(ROW_GAMMA + 24 + a) * LANES + i]
+    u0, u1, u2 = _row3(b, i, ROW_X + 3 * a)
+    h0, h1, h2, h3 = _gamma(b, i, a)
     return (
         q[0] + h0 * u0, q[1] + h0 * u1, q[2] + h0 * u2,
         q[3] + h1 * u0, q[4] + h1 * u1, q[5] + h1 * u2,
@@ -191,13 +193,8 @@ def _hourglass_node(b: np.ndarray, i: int, a: int, q: tuple) -> tuple:
 @nb.njit(cache=True, inline="always")
 def _force_node(b: np.ndarray, i: int, a: int, p: tuple, q: tuple) -> None:
     """Node a's internal force V0 P Bbar_a + sum_k k gamma_k,a q_k (p holds V0 P, q holds k q)."""
-    b0 = b[(ROW_BBAR + 3 * a) * LANES + i]
-    b1 = b[(ROW_BBAR + 3 * a + 1) * LANES + i]
-    b2 = b[(ROW_BBAR + 3 * a + 2) * LANES + i]
-    h0 = b[(ROW_GAMMA + a) * LANES + i]
-    h1 = b[(ROW_GAMMA + 8 + a) * LANES + i]
-    h2 = b[(ROW_GAMMA + 16 + a) * LANES + i]
-    h3 = b[(ROW_GAMMA + 24 + a) * LANES + i]
+    b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
+    h0, h1, h2, h3 = _gamma(b, i, a)
     row = (ROW_FORCE + 3 * a) * LANES + i
     b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9]
     b[row + LANES] = (
