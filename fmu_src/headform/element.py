@@ -281,6 +281,8 @@ def element_forces(
     for blk in range((ne + LANES - 1) // LANES):
         b = elem[blk * N_ROWS * LANES : (blk + 1) * N_ROWS * LANES]
         for i in range(LANES):
+            # the eight nodes are written out: a loop over them would be the innermost loop,
+            # and LLVM vectorises only innermost loops (here: the one over the lanes)
             g = _gradient_node(b, i, 0, zero9)
             g = _gradient_node(b, i, 1, g)
             g = _gradient_node(b, i, 2, g)
