@@ -123,7 +123,7 @@ ROW_JAC = 136
 ROW_ENERGY = 137
 ROW_HOURGLASS = 138
 ROW_VISCOUS = 139
-ROW_DECAY = 140  # exp(-dt/tau) of the branch (per element with the power law)
+ROW_DECAY = 140  # exp(-dt/tau) of the power-law branch, per element
 ROW_HALF_DECAY = 141  # exp(-dt/2tau)
 N_ROWS = 142
 
@@ -145,11 +145,10 @@ def element_array(
     return np.ascontiguousarray(rows.reshape(-1, LANES, N_ROWS).transpose(0, 2, 1)).ravel()
 
 
-def element_rows(elem: np.ndarray, n_elements: int, first: int, count: int) -> np.ndarray:
-    """(n_elements, count) copy of rows ``first .. first + count - 1`` of an element array
-    (e.g. ``ROW_OVERSTRESS``, 6: the branch's overstress per element)."""
-    blocks = elem.reshape(-1, N_ROWS, LANES)[:, first : first + count, :]
-    return blocks.transpose(0, 2, 1).reshape(-1, count)[:n_elements].copy()
+@nb.njit(cache=True, inline="always")
+def _lane_offset(e: int) -> int:
+    """Index of element e's entry in row 0 of its block (row r: add r * LANES)."""
+    return (e // LANES) * N_ROWS * LANES + e % LANES
 
 
 @nb.njit(cache=True, inline="always")
@@ -254,28 +253,24 @@ def element_forces(
     visc = g_relax > 0.0
     power_law = flow_exponent != 1.0
     for e in range(ne):
-        base = (e // LANES) * N_ROWS * LANES + e % LANES
+        base = _lane_offset(e)
         for a in range(8):
             n = conn[e, a]
             for k in range(3):
                 elem[base + (ROW_X + 3 * a + k) * LANES] = x[n, k]
-        if visc:
-            e_decay = decay
-            e_half = half_decay
-            if power_law:
-                # power-law flow: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1)
-                s2 = 0.0
-                for k in range(6):
-                    h = elem[base + (ROW_OVERSTRESS + k) * LANES]
-                    s2 += h * h if k < 3 else 2.0 * h * h
-                e_decay = 1.0
-                if s2 > 0.0:
-                    ratio2 = s2 * (1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA))
-                    rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(ratio2))
-                    e_decay = math.exp(-rate)
-                e_half = math.sqrt(e_decay)
+        if visc and power_law:
+            # power-law flow: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1)
+            s2 = 0.0
+            for k in range(6):
+                h = elem[base + (ROW_OVERSTRESS + k) * LANES]
+                s2 += h * h if k < 3 else 2.0 * h * h
+            e_decay = 1.0
+            if s2 > 0.0:
+                ratio2 = s2 * (1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA))
+                rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(ratio2))
+                e_decay = math.exp(-rate)
             elem[base + ROW_DECAY * LANES] = e_decay
-            elem[base + ROW_HALF_DECAY * LANES] = e_half
+            elem[base + ROW_HALF_DECAY * LANES] = math.sqrt(e_decay)
     zero9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     zero12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for blk in range((ne + LANES - 1) // LANES):
@@ -326,8 +321,9 @@ def element_forces(
                 c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
                 c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
                 # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
-                e_decay = b[ROW_DECAY * LANES + i]
-                hg = b[ROW_HALF_DECAY * LANES + i] * g_relax
+                e_decay = b[ROW_DECAY * LANES + i] if power_law else decay
+                e_half = b[ROW_HALF_DECAY * LANES + i] if power_law else half_decay
+                hg = e_half * g_relax
                 o = ROW_OVERSTRESS * LANES + i
                 cb = ROW_CBAR * LANES + i
                 h00 = e_decay * b[o] + hg * (c00 - b[cb])
@@ -441,7 +437,7 @@ def element_forces(
     w_visc = 0.0
     j_min = 1e30
     for e in range(ne):
-        base = (e // LANES) * N_ROWS * LANES + e % LANES
+        base = _lane_offset(e)
         jac = elem[base + ROW_JAC * LANES]
         if jac < j_min:
             j_min = jac
