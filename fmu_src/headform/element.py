@@ -14,7 +14,7 @@ stabilised by Flanagan-Belytschko stiffness control in total-Lagrangian form: th
 "displacements" ``q_alpha = sum_a gamma_a,alpha x_a`` (``gamma`` orthogonal to every linear field)
 carry an energy ``E_hg = 1/2 k sum_alpha |q_alpha|^2``, which is invariant under rigid motion and
 conservative, so it enters the energy balance exactly. ``k = Q mu V0 sum_a |Bbar_a|^2`` with the
-hourglass coefficient Q (default 0.05) and the initial shear modulus mu (hourglass modes are
+hourglass coefficient Q (default 0.015) and the initial shear modulus mu (hourglass modes are
 isochoric bending modes; scaling with the bulk modulus would lock them).
 """
 
