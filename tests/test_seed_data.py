@@ -38,7 +38,7 @@ def test_every_data_file_parses_and_names_its_source() -> None:
         "table1_requirements.csv": sd._REQUIREMENT_KINDS,
         "table3_adult_matrix.csv": sd._MATRIX_KINDS,
         "table4_child_matrix.csv": sd._MATRIX_KINDS,
-        "table5_lab_drops.csv": {name: float for name in sd.LabDrop.__dataclass_fields__},
+        "table5_lab_drops.csv": sd._LAB_DROP_KINDS,
         "table6_mass.csv": sd._RESULT_KINDS[6],
         "table7_diameter.csv": sd._RESULT_KINDS[7],
         "table8_cg.csv": sd._RESULT_KINDS[8],

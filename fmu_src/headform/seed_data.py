@@ -237,6 +237,9 @@ class LabDrop:
     madymo_hic: float
     lab_hic: float
     hic_error_pct: float
+    setup: str
+    """How the drop was made: ``string_rig`` (376, 500 mm) or ``hand_release_ground_plate`` (880,
+    950 mm, released by hand onto a steel plate on the ground)."""
 
     @property
     def peak_error_recomputed_pct(self) -> float:
@@ -248,10 +251,14 @@ class LabDrop:
         return 100.0 * (self.lab_hic - self.madymo_hic) / self.lab_hic
 
 
+_LAB_DROP_KINDS: dict[str, type] = {name: float for name in LabDrop.__dataclass_fields__} | {
+    "setup": str
+}
+
+
 def lab_drops() -> list[LabDrop]:
     """Table 5: the four adult drops (376, 500, 880, 950 mm)."""
-    kinds = {name: float for name in LabDrop.__dataclass_fields__}
-    return [LabDrop(**row) for row in _table(5, kinds).rows]
+    return [LabDrop(**row) for row in _table(5, _LAB_DROP_KINDS).rows]
 
 
 @dataclass(frozen=True)
