@@ -78,12 +78,19 @@ class ValidationRow:
         return self._error_pct(self.madymo_hic, self.lab_hic)
 
 
-def validation(params: HeadformParams | None = None) -> list[ValidationRow]:
-    """The four laboratory drops of the adult headform (seed Table 5)."""
+def validation(
+    params: HeadformParams | None = None,
+    setups: dict[str, dict[str, float]] | None = None,
+) -> list[ValidationRow]:
+    """The four laboratory drops of the adult headform (seed Table 5), on the rigid plate, or with
+    ``setups`` (set-up name -> parameter changes, e.g. the stored calibration's
+    ``setup_effects``) applied to the drops of each set-up."""
     p = params or preset("adult")
+    setups = setups or {}
     rows = []
     for drop in lab_drops():
-        result = simulate_drop(p, DropConditions(drop_height_m=drop.drop_height_m))
+        q = p.with_(**setups[drop.setup]) if drop.setup in setups else p
+        result = simulate_drop(q, DropConditions(drop_height_m=drop.drop_height_m))
         rows.append(
             ValidationRow(
                 drop.drop_height_m,

@@ -86,23 +86,24 @@ def cmd_certify(args: argparse.Namespace) -> int:
 
 
 def cmd_cross_validate(args: argparse.Namespace) -> int:
-    from headform.calibration import LAWS, cross_validate
+    from headform.identification import GROUND_PLATE, LAWS, cross_validate
 
     laws = list(LAWS) if args.law == "all" else [args.law]
-    results = [cross_validate(law) for law in laws]
+    setup = None if args.no_setup else GROUND_PLATE
+    results = [cross_validate(law, setup) for law in laws]
     for result in results:
-        print(f"{result['law']}: leave-one-height-out on seed Table 5 (fit on three, predict one)")
+        print(
+            f"{result['law']} + set-up effect {result['setup_effect']}: leave-one-height-out on "
+            "seed Table 5 (fit on three, predict one)"
+        )
         print(f"{'left out mm':>11} | {'lab g':>6} {'model g':>8} {'err %':>6} | "
-              f"{'lab HIC':>7} {'model':>6} {'err %':>6} | G1 MPa  tau ms")  # fmt: skip
+              f"{'lab HIC':>7} {'model':>6} {'err %':>6} | fitted")  # fmt: skip
         for f in result["folds"]:
-            fitted = f["fitted"]
+            fitted = ", ".join(f"{k} {v:.4g}" for k, v in f["fitted"].items())
             print(
                 f"{f['left_out_height_m'] * 1e3:11.0f} | {f['lab_peak_g']:6.0f} "
-                f"{f['peak_g']:8.1f} {100 * (f['peak_g'] / f['lab_peak_g'] - 1):+6.1f} | "
-                f"{f['lab_hic36']:7.0f} {f['hic36']:6.0f} "
-                f"{100 * (f['hic36'] / f['lab_hic36'] - 1):+6.1f} | "
-                f"{fitted['skin_relaxation_modulus_pa'] / 1e6:6.2f} "
-                f"{fitted['skin_relaxation_time_s'] * 1e3:6.3f}"
+                f"{f['peak_g']:8.1f} {f['peak_error_pct']:+6.1f} | "
+                f"{f['lab_hic36']:7.0f} {f['hic36']:6.0f} {f['hic36_error_pct']:+6.1f} | {fitted}"
             )
     _write_json(args.json, results if args.law == "all" else results[0])
     return 0
@@ -111,22 +112,37 @@ def cmd_cross_validate(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     if args.cross_validate:
         return cmd_cross_validate(args)
+    from headform.calibration import stored_calibration
+    from headform.seed_data import lab_drops
+
+    lab_setups = {d.drop_height_m: d.setup for d in lab_drops()}
     rows = validation()
+    with_setup = validation(setups=stored_calibration()["setup_effects"])
     print(
         f"{'drop mm':>7} | {'lab g':>6} {'model g':>8} {'err %':>6} {'MADYMO %':>8} | "
-        f"{'lab HIC':>7} {'model':>6} {'err %':>6} {'MADYMO %':>8}"
+        f"{'lab HIC':>7} {'model':>6} {'err %':>6} {'MADYMO %':>8} | with its set-up effect"
     )
     out = []
-    for r in rows:
+    for r, s in zip(rows, with_setup, strict=True):
+        setup = lab_setups[r.drop_height_m]
+        changed = (s.result.peak_g, s.result.hic36) != (r.result.peak_g, r.result.hic36)
+        extra = (
+            f"{s.result.peak_g:.1f} g {s.peak_error_pct:+.1f} %, {s.result.hic36:.0f} "
+            f"{s.hic_error_pct:+.1f} % ({setup})" if changed else ""
+        )  # fmt: skip
         print(
             f"{r.drop_height_m * 1e3:7.0f} | {r.lab_peak_g:6.0f} {r.result.peak_g:8.1f} "
             f"{r.peak_error_pct:+6.1f} {r.madymo_peak_error_pct:+8.1f} | {r.lab_hic:7.0f} "
-            f"{r.result.hic36:6.0f} {r.hic_error_pct:+6.1f} {r.madymo_hic_error_pct:+8.1f}"
+            f"{r.result.hic36:6.0f} {r.hic_error_pct:+6.1f} {r.madymo_hic_error_pct:+8.1f} | "
+            + extra
         )
-        out.append({"drop_height_m": r.drop_height_m, "lab_peak_g": r.lab_peak_g,
+        out.append({"drop_height_m": r.drop_height_m, "setup": setup, "lab_peak_g": r.lab_peak_g,
                     "lab_hic36": r.lab_hic, "madymo_peak_g": r.madymo_peak_g,
                     "madymo_hic36": r.madymo_hic, "peak_error_pct": r.peak_error_pct,
-                    "hic36_error_pct": r.hic_error_pct, **r.result.summary()})  # fmt: skip
+                    "hic36_error_pct": r.hic_error_pct, **r.result.summary(),
+                    "with_setup_effect": {"peak_g": s.result.peak_g, "hic36": s.result.hic36,
+                                          "peak_error_pct": s.peak_error_pct,
+                                          "hic36_error_pct": s.hic_error_pct}})  # fmt: skip
     _write_json(args.json, out)
     if args.plot:
         from headform_tools.plots import plot_pulse
@@ -281,8 +297,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="leave-one-height-out: fit the law's constants on three drops, predict the fourth",
     )  # fmt: skip
     v.add_argument(
-        "--law", default="mooney_rivlin_prony",
-        help="skin law of --cross-validate (mooney_rivlin_prony, the default; or all)",
+        "--law", default="mooney_rivlin_power_law_flow",
+        help="skin law of --cross-validate: mooney_rivlin_power_law_flow (the default law), "
+        "mooney_rivlin_prony, compressible_mooney_rivlin_prony, or all",
+    )  # fmt: skip
+    v.add_argument(
+        "--no-setup", action="store_true",
+        help="--cross-validate without the hand-release drops' ground-plate set-up effect",
     )  # fmt: skip
     v.set_defaults(func=cmd_validate)
     e = sub.add_parser(
