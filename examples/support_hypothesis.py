@@ -56,11 +56,13 @@ def support_parameters(stiffness_n_per_m: float, damping_ratio: float) -> dict[s
 def support_series(support: tuple[float, float]) -> dict[str, object]:
     """Fit (G1, tau0) on 376 mm on this support, predict Table 5, certify on a rigid plate."""
     stiffness, ratio = support
-    fixed = {**MODEL_V1_NUMERICS, **support_parameters(stiffness, ratio)}
+    linear = {"skin_flow_exponent": 1.0}  # version 1's linear Prony branch
+    fixed = {**MODEL_V1_NUMERICS, **linear, **support_parameters(stiffness, ratio)}
     series = calibrated_validation(STARTS, **fixed)
     skin = {
         "skin_relaxation_modulus_pa": series["g1_pa"],
         "skin_relaxation_time_s": series["tau0_s"],
+        **linear,
     }
     rigid = {
         name: certification(name, params=preset(name, **MODEL_V1_NUMERICS, **skin)).result.peak_g

@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from headform.calibration import stored_calibration
 from headform.params import MODEL_VERSION, DropConditions, preset
 from headform.solver import simulate_drop
 from headform_tools.cli import main
@@ -61,6 +62,13 @@ def test_validate_table_and_plot(tmp_path):
     assert main(["validate", "--json", str(out), "--plot", str(png)]) == 0
     rows = json.loads(out.read_text())
     assert [r["drop_height_m"] for r in rows] == [0.376, 0.5, 0.88, 0.95]
-    # the calibration drop is reproduced; the others are predictions (reported, not asserted)
-    assert abs(rows[0]["peak_error_pct"]) < 1.0 and abs(rows[0]["hic36_error_pct"]) < 1.0
+    # the four drops are the stored full fit's, the hand-release ones with its set-up effect
+    stored = stored_calibration()["full_fit"]["drops"]
+    for row, fit in zip(rows, stored, strict=True):
+        with_setup = row["with_setup_effect"]
+        assert with_setup["peak_error_pct"] == pytest.approx(fit["peak_error_pct"], abs=1e-4)
+        if row["setup"] == "string_rig":
+            assert with_setup["peak_g"] == row["peak_g"]
+        else:
+            assert with_setup["peak_g"] < row["peak_g"]  # the ground plate gives way
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"

@@ -1,23 +1,25 @@
-"""One-time calibration of the skin's viscoelastic branch on the 376 mm adult laboratory drop.
+"""The default model's calibration, and the 376-mm-only fit the studies use.
 
-Procedure (run ``python -m headform.calibration`` to repeat it; the result is stored in
-``headform/data/calibration.json`` and copied into the defaults of :class:`HeadformParams`):
+The stored calibration (``python -m headform.calibration`` repeats it; the result is
+``headform/data/calibration.json``, copied into the defaults of :class:`HeadformParams`):
 
 1. Everything the seed gives stays as given: mass 4.5 kg, 165 mm, Mooney-Rivlin A = C10 = 6e4 Pa
    and B = C01 = 5e5 Pa, friction 0.41 (middle of the measured 0.38-0.44).
 2. Constants the seed does not give are fixed a priori, not fitted: bulk modulus 1.5e8 Pa
    (Poisson ratio 0.496, nearly incompressible rubber; the response saturates above ~1e8 Pa),
-   density 1250 kg/m^3 (flexible PVC), hourglass coefficient 0.015, flow exponent m = 1 (the
-   linear branch; ``examples/flow_exponent_study.py`` repeats this fit for m > 1 and finer
-   meshes).
-3. The two free constants, the relaxation modulus G1 and relaxation time tau of the skin's Prony
-   branch (its damping), are fitted by least squares on the relative errors of the peak
-   resultant acceleration (255 g) and HIC36 (875) of the 376 mm adult drop (seed Table 5, lab
-   column). No other drop is used: the 500, 880 and 950 mm drops are predictions.
+   density 1250 kg/m^3 (flexible PVC), hourglass coefficient 0.015.
+3. The skin law is the candidate the identification protocol found best
+   (:mod:`headform.identification`, ``examples/identification_study.py``): one viscoelastic branch
+   with a power-law dashpot. Its three constants (relaxation modulus G1, relaxation time tau0 at
+   1 MPa overstress, stress exponent m) are fitted on all four laboratory drops of seed Table 5,
+   with the hand-release drops' ground-plate support (two constants) as a set-up effect of
+   those two drops only; the leave-one-height-out folds and the jackknife standard errors of the
+   constants are stored beside them.
 4. The numerics are converged first and never fitted: the kinematic rigid-wall contact (no
-   penalty to tune), the 14 x 2 mesh, the stable step (tests/test_convergence.py). The fit
-   starts from the previous model's constants (G1 = 12.6 MPa, tau = 0.44 ms); from (3 MPa,
-   0.5 ms) it stops in a valley with the peak 3.7 % low.
+   penalty to tune), the 14 x 2 mesh, the stable step (tests/test_convergence.py).
+
+:func:`calibrate` is the older protocol (G1, tau fitted on the 376 mm drop alone, every other
+constant fixed), which the version-1 studies repeat at other exponents and meshes.
 """
 
 from __future__ import annotations
@@ -34,11 +36,10 @@ from headform.params import (
     MODEL_DESCRIPTION,
     MODEL_VERSION,
     DropConditions,
-    InvalidParameterError,
     preset,
 )
 from headform.protocols import meets_validation_bounds, validation
-from headform.seed_data import LabDrop, lab_drops
+from headform.seed_data import lab_drops
 from headform.solver import simulate_drop
 
 CALIBRATION_FILE = "calibration.json"
@@ -100,70 +101,6 @@ def calibrate(
     }
 
 
-LAWS = ("mooney_rivlin_prony",)
-"""Skin laws the identification protocol knows: today the default, Mooney-Rivlin with one Prony
-branch, whose free constants are (G1, tau)."""
-
-
-def fit_drops(
-    drops: list[LabDrop],
-    start: tuple[float, float] = (1.2e7, 4.4e-4),
-    g1_bounds_pa: tuple[float, float] = (1e5, 1e8),
-    **overrides: object,
-) -> tuple[float, float, np.ndarray]:
-    """Least-squares (G1, tau) on the relative peak and HIC36 errors of ``drops`` (adult, seed
-    Table 5 rows); returns (G1 Pa, tau s, the residuals)."""
-
-    def residual(z: np.ndarray) -> np.ndarray:
-        g1, tau = math.exp(z[0]), math.exp(z[1])
-        params = preset(
-            "adult", skin_relaxation_modulus_pa=g1, skin_relaxation_time_s=tau, **overrides
-        )
-        out = []
-        for drop in drops:
-            r = simulate_drop(params, DropConditions(drop_height_m=drop.drop_height_m))
-            out += [r.peak_g / drop.lab_peak_g - 1.0, r.hic36 / drop.lab_hic - 1.0]
-        return np.array(out)
-
-    fit = least_squares(
-        residual,
-        np.log(np.asarray(start, dtype=float)),
-        bounds=(np.log([g1_bounds_pa[0], 2e-5]), np.log([g1_bounds_pa[1], 2e-2])),
-        diff_step=0.02,
-        max_nfev=40,
-    )
-    g1, tau = (float(v) for v in np.exp(fit.x))
-    return g1, tau, fit.fun
-
-
-def cross_validate(law: str = "mooney_rivlin_prony", **overrides: object) -> dict[str, object]:
-    """Leave-one-height-out cross-validation on the four laboratory drops of seed Table 5: for
-    each drop, (G1, tau) fitted on the other three, the left-out one predicted. Returns
-    ``{"law", "model_version", "folds": [{"left_out_height_m", "peak_g", "hic36", "lab_peak_g",
-    "lab_hic36", "fitted": {constant: value}}, ...]}``."""
-    if law not in LAWS:
-        raise InvalidParameterError("law", law, f"one of {list(LAWS)}")
-    drops = lab_drops()
-    folds = []
-    for left in drops:
-        g1, tau, _ = fit_drops([d for d in drops if d is not left], **overrides)
-        params = preset(
-            "adult", skin_relaxation_modulus_pa=g1, skin_relaxation_time_s=tau, **overrides
-        )
-        r = simulate_drop(params, DropConditions(drop_height_m=left.drop_height_m))
-        folds.append(
-            {
-                "left_out_height_m": left.drop_height_m,
-                "peak_g": r.peak_g,
-                "hic36": r.hic36,
-                "lab_peak_g": left.lab_peak_g,
-                "lab_hic36": left.lab_hic,
-                "fitted": {"skin_relaxation_modulus_pa": g1, "skin_relaxation_time_s": tau},
-            }
-        )
-    return {"law": law, "model_version": MODEL_VERSION, "folds": folds}
-
-
 def calibrated_validation(
     starts: tuple[tuple[float, float], ...],
     g1_bounds_pa: tuple[float, float] = (1e5, 1e8),
@@ -210,15 +147,34 @@ def stored_calibration() -> dict[str, object]:
 
 
 def main() -> None:
-    result = {"model_version": MODEL_VERSION, "model": MODEL_DESCRIPTION, **calibrate()}
+    """Run the identification protocol on the default law and store its full fit."""
+    from headform.identification import DEFAULT_LAW, GROUND_PLATE, LAWS, protocol
+
+    result = protocol(DEFAULT_LAW, GROUND_PLATE)
+    full = result["full_fit"]["fitted"]
+    skin = {c.name: full[c.name] for c in LAWS[DEFAULT_LAW].constants}
+    stored = {
+        "model_version": MODEL_VERSION,
+        "model": MODEL_DESCRIPTION,
+        "law": DEFAULT_LAW,
+        "method": (
+            "headform.identification.protocol: the law's constants and the ground-plate set-up "
+            "effect (hand-release drops only) fitted by least squares on the relative peak and "
+            "HIC36 errors of the four drops of seed Table 5 (adult); standard errors by the "
+            "jackknife over the leave-one-height-out folds"
+        ),
+        "skin": skin,
+        "setup_effects": {GROUND_PLATE.setup: GROUND_PLATE.to_params(full)},
+        **{k: v for k, v in result.items() if k not in ("law", "model_version")},
+    }
     out = Path(__file__).with_name("data") / CALIBRATION_FILE
-    out.write_text(json.dumps(result, indent=2) + "\n")
-    print(
-        f"G1 = {result['skin_relaxation_modulus_pa']:.4g} Pa, "
-        f"tau = {result['skin_relaxation_time_s']:.4g} s, residuals "
-        f"peak {100 * result['residual_peak']:+.2f} %, HIC {100 * result['residual_hic36']:+.2f} %"
-        f" ({result['n_evaluations']} runs) -> {out}"
-    )
+    out.write_text(json.dumps(stored, indent=2) + "\n")
+    for row in result["full_fit"]["drops"]:
+        print(
+            f"{row['drop_height_m'] * 1e3:4.0f} mm: peak {row['peak_error_pct']:+.1f} %, "
+            f"HIC36 {row['hic36_error_pct']:+.1f} %"
+        )
+    print(", ".join(f"{k} = {v:.5g}" for k, v in full.items()), "->", out)
 
 
 if __name__ == "__main__":

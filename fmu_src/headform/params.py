@@ -15,12 +15,23 @@ GRAVITY_M_PER_S2 = 9.81
 """Gravity of the drop (the seed's value); also used for v = sqrt(2 g H)."""
 G_UNIT_M_PER_S2 = 9.80665
 """Standard gravity: the unit 'g' of every acceleration output (SAE J211)."""
-MODEL_VERSION = "2"
+MODEL_VERSION = "3"
 """Version of the model's defaults (numerics and calibrated constants), recorded with every
 calibration and report so that results made with an older default stay traceable: 1 = the
 seed's 600-element mesh with a penalty contact (until 2026-12-16), 2 = the kinematic rigid wall
-on the 14 x 2 mesh."""
-MODEL_DESCRIPTION = "kinematic rigid-wall contact, 14 x 2 skin mesh (1176 hexes), step safety 0.75"
+on the 14 x 2 mesh, the linear Prony branch calibrated on 376 mm, 3 = the same numerics with the
+power-law branch identified on the four laboratory drops (headform.identification)."""
+MODEL_DESCRIPTION = (
+    "kinematic rigid-wall contact, 14 x 2 skin mesh (1176 hexes), step safety 0.75; skin: "
+    "Mooney-Rivlin + a power-law viscoelastic branch identified on seed Table 5"
+)
+MODEL_V2_SKIN: dict[str, float] = {
+    "skin_relaxation_modulus_pa": 1.8908e7,
+    "skin_relaxation_time_s": 3.657e-4,
+    "skin_flow_exponent": 1.0,
+}
+"""The skin of model version 2 (the seed's law: one linear Prony branch fitted on the 376 mm
+drop alone), the base the version-1 and version-2 studies were made with."""
 MODEL_V1_NUMERICS: dict[str, float] = {"mesh_divisions": 0, "contact_stiffness_factor": 1.0}
 """The numerics of model version 1 (the seed's mesh, the penalty at one skin-layer stiffness),
 on which the studies of examples/flow_exponent_study.py and examples/support_hypothesis.py were
@@ -118,12 +129,13 @@ class HeadformParams:
     skin_c01_pa: float = 5.0e5
     skin_bulk_modulus_pa: float = 1.5e8
     skin_density_kg_per_m3: float = 1250.0
-    skin_relaxation_modulus_pa: float = 1.8908e7
-    """Calibrated once on the 376 mm adult lab drop (calibration.py, data/calibration.json)."""
-    skin_relaxation_time_s: float = 3.657e-4
-    """Calibrated with skin_relaxation_modulus_pa; with skin_flow_exponent > 1 the relaxation time
+    skin_relaxation_modulus_pa: float = 3.867218e7
+    """Identified on the four adult laboratory drops (headform.identification,
+    data/calibration.json, with its jackknife standard error)."""
+    skin_relaxation_time_s: float = 3.074682e-4
+    """Identified with skin_relaxation_modulus_pa; with skin_flow_exponent > 1 the relaxation time
     at an overstress of 1 MPa (headform.material)."""
-    skin_flow_exponent: float = 1.0
+    skin_flow_exponent: float = 1.689323
     """Stress exponent m of the branch's power-law dashpot (1 = linear Prony branch)."""
     friction_coefficient: float = 0.41
     mesh_level: int = 1
