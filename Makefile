@@ -16,7 +16,7 @@ help:
 	@echo "make test       ruff check + pytest"
 	@echo "make lint       ruff check only"
 	@echo "make bench      run every benchmarks/*.py"
-	@echo "make plots      regenerate the README's figures and tables under docs/ (~12 min)"
+	@echo "make plots      regenerate the README's figures and tables under docs/ (~1 h)"
 	@echo "make venv       create $(VENV) and install the package (pip install -e '.[dev]')"
 	@echo "make clean      remove build outputs and caches (keeps $(VENV))"
 	@echo "make distclean  clean, and remove $(VENV)"
@@ -60,6 +60,8 @@ plots: $(STAMP)
 	$(BIN)/headform loop examples/data/seed_table5 --out $(PLOT_DIR)/loop_table5
 	cp $(PLOT_DIR)/loop_table5/report.md $(PLOT_DIR)/loop_table5/report.json \
 		$(PLOT_DIR)/loop_table5/*.png docs/loop_table5/
+	$(BIN)/python examples/identification_study.py docs/identification
+	$(BIN)/python examples/model_form_spread.py docs/model_form_spread
 	$(BIN)/python examples/flow_exponent_study.py docs/flow_exponent
 	$(BIN)/python examples/mesh_refinement_study.py docs/mesh_refinement
 	$(BIN)/python examples/lab_response_analysis.py docs/lab_response
