@@ -4,7 +4,8 @@
 ``study.json``, ``study.md`` and ``errors.png`` to ``OUT_DIR`` (default ``docs/mesh_refinement``,
 ``make plots`` regenerates it).
 
-The default model (adult, calibrated constants) is dropped from six heights on skin meshes that
+Model version 2's skin (``MODEL_V2_SKIN``, the linear Prony branch; the study was made with it,
+and the docs page holds its results) is dropped from six heights on skin meshes that
 refine the seed's (10 divisions along the pole face's edge, 2 element layers) in one direction at
 a time (``mesh_divisions``, ``mesh_layers``), and on ``mesh_level=2`` (both). Each peak is
 compared with the same drop on ``mesh_level=3`` (16,200 elements, within 0.3 % of level 2 at
@@ -17,7 +18,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.params import DropConditions, preset
+from headform.params import MODEL_V2_SKIN, DropConditions, preset
 from headform.solver import simulate_drop
 from headform_tools.studies import write_study
 
@@ -29,12 +30,12 @@ REFERENCE_LEVEL = 3
 
 
 def peak_g(mesh: tuple[int, int] | int, height_m: float) -> float:
-    """Peak resultant (g, CFC 1000) of the default adult drop; ``mesh`` is (divisions, layers)
-    or a mesh level."""
+    """Peak resultant (g, CFC 1000) of the adult drop with version 2's skin; ``mesh`` is
+    (divisions, layers) or a mesh level."""
     if isinstance(mesh, int):
-        params = preset("adult", mesh="seed", mesh_level=mesh)
+        params = preset("adult", mesh="seed", mesh_level=mesh, **MODEL_V2_SKIN)
     else:
-        params = preset("adult", mesh_divisions=mesh[0], mesh_layers=mesh[1])
+        params = preset("adult", mesh_divisions=mesh[0], mesh_layers=mesh[1], **MODEL_V2_SKIN)
     return simulate_drop(params, DropConditions(drop_height_m=height_m)).peak_g
 
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from headform.params import DropConditions, preset
+from headform.params import MODEL_V2_SKIN, DropConditions, preset
 from solver_helpers import POWER_LAW_SKIN, cached_drop
 
 CERTIFICATION = DropConditions(drop_height_m=0.376)
@@ -90,40 +90,46 @@ def test_time_step_convergence_at_speed(conditions: DropConditions) -> None:
     ids=["adult376", "child376", "adult500", "adult950", "adult25deg"],
 )
 def test_default_mesh_against_the_reference_mesh(name: str, conditions: DropConditions) -> None:
-    """The default mesh (14 x 2) against the 20 x 4 reference, measured peak / HIC36: adult 376
-    mm +1.8 / +4.2 %, child -0.5 / +2.7 %, 500 mm +1.0 / -0.2 %, 950 mm -0.5 / -0.5 %, 25 deg
-    -1.4 / +0.2 %."""
+    """The default mesh (14 x 2) against the 20 x 4 reference, measured peak / HIC36 with model
+    version 3's skin: adult 376 mm -1.0 / +3.8 %, child -2.9 / -0.1 %, 500 mm +2.3 / +1.0 %,
+    950 mm -0.9 / -0.3 %, 25 deg -1.9 / -0.6 % (version 2's: +1.8 / +4.2, -0.5 / +2.7, +1.0 /
+    -0.2, -0.5 / -0.5, -1.4 / +0.2 %)."""
     default = cached_drop(preset(name), conditions)
     fine = cached_drop(preset(name, mesh="fine"), conditions)
     assert (default.n_elements, fine.n_elements) == (1176, 4800)
-    assert abs(default.peak_g / fine.peak_g - 1.0) < 0.025
+    assert abs(default.peak_g / fine.peak_g - 1.0) < 0.035
     assert abs(default.hic36 / fine.hic36 - 1.0) < 0.05
 
 
 def test_mesh_converges_from_level_2() -> None:
-    """The seed's mesh family, level 2 -> 3 (20 x 4 -> 30 x 6, 4800 -> 16200 hexes), measured:
-    peak 250.5 -> 255.7 g (+2.1 %), HIC36 840 -> 869 (+3.6 %); the default 14 x 2 mesh gives
-    255.0 g / 875, within 0.3 % / 0.6 % of 30 x 6 (the rings of nodes make the 20 x 4 mesh the
-    rougher one here; see the module docstring)."""
+    """The seed's mesh family, level 2 -> 3 (20 x 4 -> 30 x 6, 4800 -> 16200 hexes), measured
+    with model version 3's skin: peak 250.1 -> 250.5 g (+0.2 %), HIC36 823 -> 846 (+2.7 %); the
+    default 14 x 2 mesh gives 247.6 g / 854, within 1.2 % / 1.0 % of 30 x 6 (version 2's skin:
+    0.3 % / 0.6 %)."""
     default = cached_drop(preset("adult"), CERTIFICATION)
     fine = cached_drop(preset("adult", mesh="fine"), CERTIFICATION)
     finer = cached_drop(preset("adult", mesh="fine", mesh_level=3), CERTIFICATION)
     assert finer.n_elements == 16200
     assert abs(finer.peak_g / fine.peak_g - 1.0) < 0.03
     assert abs(finer.hic36 / fine.hic36 - 1.0) < 0.045
-    assert abs(default.peak_g / finer.peak_g - 1.0) < 0.01
+    assert abs(default.peak_g / finer.peak_g - 1.0) < 0.015
     assert abs(default.hic36 / finer.hic36 - 1.0) < 0.015
 
 
 def test_the_seed_mesh_misses_the_contact_patch() -> None:
-    """The seed's 600 elements (12 mm faces) against the reference, adult, measured: -21 % at
-    200 mm (the patch is one ring of nodes), +10 % at 500 mm (a second ring enters); the
-    default mesh is within 1 % at both. It stays available for reproducing the paper."""
+    """The seed's 600 elements (12 mm faces) against the reference, adult, measured with
+    version 2's skin: -21 % at 200 mm (the patch is one ring of nodes), +10 % at 500 mm (a
+    second ring enters); the default mesh within 1 % at both. It stays available for
+    reproducing the paper. With version 3's skin (stiffer at the low overstress of a slow drop)
+    the default mesh misses too at 200 mm: +6.6 % against 20 x 4, +9.2 % against 30 x 6 (20 x 4:
+    +2.5 %); at 300 mm -2.0 % against 30 x 6, at 500 mm +2.3 % against 20 x 4. Below 300 mm use
+    mesh="fine"."""
     low, mid = DropConditions(drop_height_m=0.2), DropConditions(drop_height_m=0.5)
-    for conditions, sign in ((low, -1.0), (mid, 1.0)):
-        seed = cached_drop(preset("adult", mesh="seed"), conditions)
-        fine = cached_drop(preset("adult", mesh="fine"), conditions)
-        default = cached_drop(preset("adult"), conditions)
+    for conditions, sign, default_bound in ((low, -1.0, 0.08), (mid, 1.0, 0.03)):
+        seed = cached_drop(preset("adult", mesh="seed", **MODEL_V2_SKIN), conditions)
+        fine = cached_drop(preset("adult", mesh="fine", **MODEL_V2_SKIN), conditions)
         assert seed.n_elements == 600
         assert sign * (seed.peak_g / fine.peak_g - 1.0) > 0.08
-        assert abs(default.peak_g / fine.peak_g - 1.0) < 0.015
+        default = cached_drop(preset("adult"), conditions)
+        fine = cached_drop(preset("adult", mesh="fine"), conditions)
+        assert abs(default.peak_g / fine.peak_g - 1.0) < default_bound

@@ -98,7 +98,9 @@ def test_peak_converges_with_the_macro_step(api_runs: dict[float, dict]) -> None
     peaks = [signals(api_runs[h])["headform.peak_g"][-1] for h in STEPS_S]
     d_coarse = abs(peaks[0] - peaks[1])
     d_fine = abs(peaks[1] - peaks[2])
-    assert d_fine < 0.5 * d_coarse
+    # the Jacobi coupling is first order in the macro step (ratio 0.5 in the limit); measured
+    # 0.57 with model version 3's skin, 0.5 with version 2's
+    assert d_fine < 0.65 * d_coarse
     assert d_fine < 0.03 * peaks[2]
 
 

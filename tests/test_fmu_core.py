@@ -334,8 +334,8 @@ def test_certification_outputs_are_the_direct_solvers_scoring(headform: str) -> 
     first_final = next(k for k, (_, f) in enumerate(seen) if f)
     assert all(m < m_final and not f for m, f in seen[:first_final])  # revised until final
     assert all(s == (m_final, 1) for s in seen[first_final:])  # then held
-    # the contact ends at 3.0-3.4 ms (pulse 3.2 ms adult, 2.9 ms child), final 1 ms later
-    assert 0.0038 < core._sim.history[m_final - 1, itg.H_TIME] < 0.0050
+    # the contact ends at 2.8-3.1 ms (pulse 2.9 ms adult, 2.6 ms child), final 1 ms later
+    assert 0.0036 < core._sim.history[m_final - 1, itg.H_TIME] < 0.0050
     direct = simulate_drop(preset(headform), DropConditions())
     for name, value in zip(names, core.get_real([VR[n] for n in names]), strict=True):
         assert value == pytest.approx(getattr(direct, name), rel=1e-9), name

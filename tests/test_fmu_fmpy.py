@@ -49,15 +49,15 @@ def test_simulate_with_no_arguments_is_the_adult_certification_drop(simulate_run
     assert 200.0 < r["peak_g"][-1] < max(r["ar_g"]) <= r["peak_unfiltered_g"][-1]  # CFC 1000
     assert r["hic15"][-1] > 500.0 and r["hic36"][-1] >= r["hic15"][-1]
     assert r["hic15_unfiltered"][-1] > r["hic15"][-1]
-    assert r["core_vz_m_per_s"][-1] > 0.5  # rebound: 0.72 m/s at 12 ms (restitution 0.30)
+    assert r["core_vz_m_per_s"][-1] > 0.5  # rebound: 0.71 m/s at 12 ms (restitution 0.26)
     assert 0.0 < r["energy_error"][-1] < 0.2  # the solver's own balance (core tests: bitwise)
     steps = [b - a for a, b in zip(r["solver_time_s"], r["time"], strict=True)]
     assert all(0.0 <= d < 3e-5 for d in steps)  # last internal step <= communication point
     raw = (r["peak_unfiltered_g"], r["hic15_unfiltered"], r["hic36_unfiltered"])
     assert all(x == sorted(x) for x in raw)  # running values only grow
     final = r["metrics_final"].index(1)  # then held
-    # final 1 ms after the contact (which ends at 3.37 ms): at the 4.4 ms communication point
-    assert 0.0043 <= r["time"][final] <= 0.0046 and set(r["metrics_final"][final:]) == {1}
+    # final 1 ms after the contact (which ends at 3.06 ms): at the 4.1 ms communication point
+    assert 0.0040 <= r["time"][final] <= 0.0046 and set(r["metrics_final"][final:]) == {1}
     for name in ("peak_g", "hic15", "hic36"):
         assert set(r[name][final:]) == {r[name][-1]}
 

@@ -56,8 +56,9 @@ def test_noise_free_test_conserves_momentum_through_the_chain() -> None:
     (t,) = synthetic_dataset(None, tests=ONE, noise_g=0.0)
     v = math.sqrt(2 * GRAVITY_M_PER_S2 * 0.5)
     delta_v = G_UNIT_M_PER_S2 * np.trapezoid(t.accel_g[:, 2], t.time_s)
-    # specific force: impulse / m = v_in + v_out + g * contact time; restitution 0.3..0.7
-    assert 1.3 * v < delta_v < 1.7 * v
+    # specific force: impulse / m = v_in + v_out + g * contact time; restitution 0.2..0.7
+    # (the default skin's is 0.26 at 500 mm)
+    assert 1.2 * v < delta_v < 1.7 * v
     assert np.abs(t.accel_g[:40]).max() < 1e-6  # free fall reads zero before contact
     assert 270.0 < t.resultant_g.max() < 340.0
 
