@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from headform.effects import ChainSettings, effect, lab_processing, sample_splines
+from headform.effects import ChainSettings, Effect, effect, lab_processing, sample_splines
 from headform.effects import sampled_trace as _sampled_trace
 from headform.loop import simulate_trace
 from headform.measured import MeasuredTest, TestConditions, write_test
@@ -80,19 +80,7 @@ def synthetic_dataset(
 
     ``values`` default to :data:`HIDDEN_EFFECTS` [hidden].
     """
-    settings = ChainSettings()
-    fx = None
-    if hidden is not None:
-        fx = effect(hidden)
-        values = dict(HIDDEN_EFFECTS[hidden] if values is None else values)
-        if not fx.is_model:
-            settings = fx.chain(values)
-    elif values:
-        raise InvalidParameterError("values", values, "None when no effect is hidden")
-    if not (math.isfinite(noise_g) and noise_g >= 0.0):
-        raise InvalidParameterError("noise_g", noise_g, ">= 0 g")
-    if not (math.isfinite(pre_trigger_s) and 0.0 <= pre_trigger_s < record_s):
-        raise InvalidParameterError("pre_trigger_s", pre_trigger_s, f"[0, record_s={record_s})")
+    fx, values, settings = hidden_setup(hidden, values, HIDDEN_EFFECTS)
     rng = np.random.default_rng(seed)
     out = []
     for spec in tests:
@@ -107,23 +95,64 @@ def synthetic_dataset(
         if fx is not None and fx.is_model:
             params, conditions = fx.apply_model(params, conditions, values)
         trace = simulate_trace(params, conditions)
-        time_zero_s = float(rng.uniform(-0.02, 0.02))
-        n = int(round(record_s * sample_rate_hz))
-        first_s = time_zero_s - pre_trigger_s + float(rng.uniform(0.0, 1.0)) / sample_rate_hz
-        times = first_s + np.arange(n) / sample_rate_hz
-        spline = _sampled_trace(
-            trace.time_s,
-            trace.accel_g,
-            times[0] - time_zero_s,
-            times[-1] - time_zero_s,
-            sample_rate_hz,
-            settings,
-        )
-        samples = sample_splines([spline], np.ones(1), times, time_zero_s)
-        samples = samples + rng.normal(0.0, noise_g, samples.shape)
-        accel = lab_processing(samples, sample_rate_hz, declared_filter, settings)
-        out.append(MeasuredTest(name=spec.name, conditions=declared, time_s=times, accel_g=accel))
+        out.append(lab_record(
+            spec.name, declared, trace.time_s, trace.accel_g, settings, rng,
+            noise_g=noise_g, pre_trigger_s=pre_trigger_s, record_s=record_s,
+        ))  # fmt: skip
     return out
+
+
+def hidden_setup(
+    hidden: str | None,
+    values: dict[str, float | str] | None,
+    sizes: dict[str, dict[str, float | str]],
+) -> tuple[Effect | None, dict[str, float | str] | None, ChainSettings]:
+    """(effect, its values, measurement chain) of a hidden effect; ``values`` default to
+    ``sizes[hidden]``; the chain is the declared one unless a measurement effect is hidden."""
+    settings = ChainSettings()
+    fx = None
+    if hidden is not None:
+        fx = effect(hidden)
+        values = dict(sizes[hidden] if values is None else values)
+        if not fx.is_model:
+            settings = fx.chain(values)
+    elif values:
+        raise InvalidParameterError("values", values, "None when no effect is hidden")
+    return fx, values, settings
+
+
+def lab_record(
+    name: str,
+    declared: TestConditions,
+    trace_time_s: np.ndarray,
+    trace_accel_g: np.ndarray,
+    settings: ChainSettings,
+    rng: np.random.Generator,
+    *,
+    noise_g: float,
+    pre_trigger_s: float,
+    record_s: float,
+) -> MeasuredTest:
+    """The record a laboratory would make of a drop whose true raw accelerometer (body frame, g,
+    model time zero 0.5 mm above the plate, free flight outside the trace) is given on a
+    uniform grid: the chain ``settings`` (see the module docstring), a random time zero and
+    sub-sample phase, white noise of ``noise_g`` per axis at the sampler, the declared filter."""
+    if not (math.isfinite(noise_g) and noise_g >= 0.0):
+        raise InvalidParameterError("noise_g", noise_g, ">= 0 g")
+    if not (math.isfinite(pre_trigger_s) and 0.0 <= pre_trigger_s < record_s):
+        raise InvalidParameterError("pre_trigger_s", pre_trigger_s, f"[0, record_s={record_s})")
+    fs = declared.sample_rate_hz
+    time_zero_s = float(rng.uniform(-0.02, 0.02))
+    n = int(round(record_s * fs))
+    first_s = time_zero_s - pre_trigger_s + float(rng.uniform(0.0, 1.0)) / fs
+    times = first_s + np.arange(n) / fs
+    spline = _sampled_trace(
+        trace_time_s, trace_accel_g, times[0] - time_zero_s, times[-1] - time_zero_s, fs, settings
+    )
+    samples = sample_splines([spline], np.ones(1), times, time_zero_s)
+    samples = samples + rng.normal(0.0, noise_g, samples.shape)
+    accel = lab_processing(samples, fs, declared.filter, settings)
+    return MeasuredTest(name=name, conditions=declared, time_s=times, accel_g=accel)
 
 
 def write_synthetic_dataset(
