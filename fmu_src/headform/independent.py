@@ -169,6 +169,7 @@ class SphereDrop:
 
     time_s: np.ndarray
     accel_g: np.ndarray
+    position_m: np.ndarray
     velocity_m_per_s: np.ndarray
     angular_velocity_rad_per_s: np.ndarray
     contact_force_n: np.ndarray
@@ -352,6 +353,7 @@ def simulate_sphere(model: SphereModel, conditions: DropConditions) -> SphereDro
     return SphereDrop(
         time_s=grid,
         accel_g=np.array(accel),
+        position_m=states[:, 0:3].copy(),
         velocity_m_per_s=states[:, 3:6].copy(),
         angular_velocity_rad_per_s=omega,
         contact_force_n=np.array(force),
