@@ -156,7 +156,9 @@ class LoopConfig:
     are simulated at their fitted point (None: every model effect). ``refine_rounds``: surrogate
     corrections after the first verification. ``loo_top``: the leave-one-test-out check runs for
     this many of the significant candidates with the best dBIC (and for every rival within the
-    ambiguity margin of the best).
+    ambiguity margin of the best). ``base_params``: (field, value) pairs of
+    :class:`~headform.params.HeadformParams` that replace the preset's in every test's base model
+    (a recalibrated base, :mod:`headform.reference`); empty: the preset.
     """
 
     effects: tuple[str, ...] = EFFECT_NAMES
@@ -167,10 +169,17 @@ class LoopConfig:
     shift_window_s: float = 5.0e-4
     loo_top: int = 3
     max_nfev: int = 200
+    base_params: tuple[tuple[str, float], ...] = ()
 
     def validate(self) -> LoopConfig:
         for name in self.effects:
             effect(name)
+        fields = set(HeadformParams.__dataclass_fields__)
+        for item in self.base_params:
+            if len(item) != 2 or item[0] not in fields or item[0] == "headform":
+                raise InvalidParameterError(
+                    "base_params", item, "(name, value) pairs of HeadformParams fields"
+                )
         if self.verify_top is not None and self.verify_top < 0:
             raise InvalidParameterError("verify_top", self.verify_top, "None or >= 0")
         if self.refine_rounds < 0:
@@ -423,7 +432,12 @@ def _onset(time_s: np.ndarray, ar: np.ndarray, where: str) -> tuple[float, float
     return onset, fraction
 
 
-def _series_case(test: MeasuredTest) -> _Case:
+def _base_params(cond: TestConditions, config: LoopConfig) -> HeadformParams:
+    """The test's base model: its preset with ``config.base_params``."""
+    return replace(cond.headform_params(), **dict(config.base_params)).validate()
+
+
+def _series_case(test: MeasuredTest, config: LoopConfig) -> _Case:
     cond = test.conditions
     fs = cond.sample_rate_hz
     analysis = 1000 if cond.filter == "none" else None
@@ -446,7 +460,7 @@ def _series_case(test: MeasuredTest) -> _Case:
     noise = record_noise_floor(filtered, onset, end, bandwidth_fraction=rho)
     lo = max(float(test.time_s[0]), onset - PULSE_MARGIN_S)
     hi = min(float(test.time_s[-1]), end + PULSE_MARGIN_S)
-    params, drop = cond.headform_params(), cond.drop_conditions()
+    params, drop = _base_params(cond, config), cond.drop_conditions()
     notes = list(test.notes)
     if fraction != ONSET_FRACTION:
         notes.append(
@@ -507,14 +521,14 @@ def _noise_groups(cases: list[_Case], sigma: np.ndarray) -> list[dict[str, objec
     ]  # fmt: skip
 
 
-def _scalar_case(test: ScalarTest) -> _Case:
+def _scalar_case(test: ScalarTest, config: LoopConfig) -> _Case:
     cond = test.conditions
     fs = cond.sample_rate_hz
     t = SCALAR_SPAN_S[0] + np.arange(int(round((SCALAR_SPAN_S[1] - SCALAR_SPAN_S[0]) * fs))) / fs
     return _Case(
         name=test.name,
         conditions=cond,
-        params=cond.headform_params(),
+        params=_base_params(cond, config),
         drop=cond.drop_conditions(),
         time_s=t,
         measured_g=None,
@@ -984,18 +998,8 @@ def run_loop(
     config = (config or LoopConfig()).validate()
     t_start = time.perf_counter()
     sims_start = simulation_count()
-    scalar = isinstance(data, ScalarDataset)
-    if scalar:
-        cases = [_scalar_case(t) for t in data.tests]
-        sigma = np.ones((len(cases), 3))
-    else:
-        if not data:
-            raise InvalidParameterError("data", "an empty list", "at least one test")
-        cases = [_series_case(t) for t in data]
-        sigma = _pooled_noise(cases)
-    problem = _Problem(cases, scalar, sigma)
-    if not scalar:
-        _align(problem, config)
+    problem = _set_up(data, config)
+    scalar, cases, sigma = problem.scalar, problem.cases, problem.sigma_axis_g
     null = _null_candidate(problem, config)
     names = [n for n in config.effects if not scalar or effect(n).scalar_identifiable]
     skipped = [n for n in config.effects if n not in names]
@@ -1195,6 +1199,7 @@ def run_loop(
             "verify_top": config.verify_top,
             "refine_rounds": config.refine_rounds,
             "shift_window_s": config.shift_window_s,
+            "base_params": dict(config.base_params),
         },
         "simulations": simulation_count() - sims_start,
         "wall_s": time.perf_counter() - t_start,
@@ -1222,6 +1227,42 @@ def run_loop(
         ))  # fmt: skip
     report["wall_s"] = time.perf_counter() - t_start
     return LoopResult(report=_jsonable(report), curves=curves, scalar=scalar)
+
+
+def _set_up(data: list[MeasuredTest] | ScalarDataset, config: LoopConfig) -> _Problem:
+    """The tests as the loop sees them, their noise floor and (series) time alignment."""
+    scalar = isinstance(data, ScalarDataset)
+    if scalar:
+        cases = [_scalar_case(t, config) for t in data.tests]
+        sigma = np.ones((len(cases), 3))
+    else:
+        if not data:
+            raise InvalidParameterError("data", "an empty list", "at least one test")
+        cases = [_series_case(t, config) for t in data]
+        sigma = _pooled_noise(cases)
+    problem = _Problem(cases, scalar, sigma)
+    if not scalar:
+        _align(problem, config)
+    return problem
+
+
+def base_fit(
+    data: list[MeasuredTest] | ScalarDataset, config: LoopConfig | None = None,
+    *, errors: bool = False,
+) -> tuple[np.ndarray, list[dict[str, float | None]] | None]:  # fmt: skip
+    """The base model's (``config.base_params``) noise-weighted residual on a data set at its
+    fitted time shifts, whose sum of squares is the loop's chi2 of the current model, and with
+    ``errors`` its errors per test (the report's keys); for a recalibration of the base model
+    (:mod:`headform.reference`)."""
+    config = (config or LoopConfig()).validate()
+    problem = _set_up(data, config)
+    null = _null_candidate(problem, config)
+    outputs = [null.predict_fixed(i, null.fit.shifts_s[i]) for i in range(len(problem.cases))]
+    residual = np.concatenate([problem.residual(i, y) for i, y in enumerate(outputs)])
+    if not errors:
+        return residual, None
+    f = _scalar_errors if problem.scalar else _series_errors
+    return residual, [f(c, y) for c, y in zip(problem.cases, outputs, strict=True)]
 
 
 def _at_bound(fx: Effect, u: np.ndarray) -> list[str]:
