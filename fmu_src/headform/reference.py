@@ -123,13 +123,13 @@ def calibrate_base(
     on their peak and HIC36 (:func:`scalar_summary`, the loop's scalar residual); the errors
     reported per test are the loop's (time series: peak, HIC, NRMSE, ISO/TS 18571)."""
     config = (config or LoopConfig()).validate()
-    fitted = reference if isinstance(reference, ScalarDataset) else scalar_summary(reference)
     if config.base_params:
         raise InvalidParameterError("base_params", config.base_params, "empty (the preset)")
     t0 = time.perf_counter()
     tests = reference.tests if isinstance(reference, ScalarDataset) else reference
     if not tests:
         raise InvalidParameterError("reference", "an empty data set", "at least one test")
+    fitted = reference if isinstance(reference, ScalarDataset) else scalar_summary(reference)
     headforms = sorted({t.conditions.headform for t in tests})
     presets = {h: preset(h) for h in headforms}
     before_values = {n: float(getattr(presets[headforms[0]], n)) for n in CALIBRATED}

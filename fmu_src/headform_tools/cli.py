@@ -245,12 +245,40 @@ def cmd_loop(args: argparse.Namespace) -> int:
 
     effects = tuple(e.strip() for e in args.effects.split(",")) if args.effects else None
     try:
-        run_and_report(args.data_dir, args.out, effects=effects, verify_top=args.verify_top,
-                       refine_rounds=args.refine_rounds)  # fmt: skip
+        if args.reference:
+            _loop_with_reference(args, effects)
+        else:
+            run_and_report(args.data_dir, args.out, effects=effects, verify_top=args.verify_top,
+                           refine_rounds=args.refine_rounds)  # fmt: skip
     except DataFormatError as exc:
         print(f"headform: error: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+def _loop_with_reference(args: argparse.Namespace, effects: tuple[str, ...] | None) -> None:
+    """``headform loop --reference``: recalibrate the base on the reference folder, then the
+    loop on the data folder relative to it (headform.reference); the report as without."""
+    from headform.loop import LoopConfig
+    from headform.reference import run_folder_with_reference
+    from headform_tools.loop_report import write_report
+
+    config = LoopConfig(refine_rounds=args.refine_rounds, verify_top=args.verify_top)
+    if effects:
+        config = LoopConfig(effects=effects, refine_rounds=args.refine_rounds,
+                            verify_top=args.verify_top)  # fmt: skip
+    result = run_folder_with_reference(args.data_dir, args.reference, config)
+    write_report(result, args.out)
+    r = result.report
+    cal = r["reference_calibration"]
+    print(f"reference {args.reference}: {len(cal['tests'])} tests, base recalibrated "
+          + ", ".join(f"{k} {v:.4g}" for k, v in cal["after"].items())
+          + f" (peak error {cal['error_before']['peak_pct']:.3g} -> "
+          f"{cal['error_after']['peak_pct']:.3g} %)")  # fmt: skip
+    verdict = r["effect"] or r["decision"]
+    print(f"{r['data']['n_tests']} tests: {verdict}; peak error "
+          f"{r['error_before']['peak_pct']:.3g} -> {r['error_after']['peak_pct']:.3g} %; "
+          f"report in {args.out}")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -324,6 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="simulate only this many best-ranked model effects (default: all)")
     lp.add_argument("--refine-rounds", type=int, default=2,
                     help="surrogate corrections after the first verification (default 2)")
+    lp.add_argument("--reference", metavar="REF_DIR", default=None,
+                    help="effect-free reference drops (same formats): recalibrate the base "
+                         "model's viscoelastic skin constants on them first")  # fmt: skip
     lp.set_defaults(func=cmd_loop)
     return parser
 

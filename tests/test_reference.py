@@ -1,0 +1,154 @@
+"""The reference series (headform.reference) on data of the independent generator (a rigid
+sphere on a Hunt-Crossley contact, not the FE solver): the base model recalibrated on an
+effect-free reference series of the same generator, then the loop on a data set with one hidden
+effect, and on an effect-free control. Expectations the loop does not meet today are strict
+expected failures, with what it does instead as their reason."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import pytest
+
+from headform.independent import independent_dataset, write_independent_dataset
+from headform.loop import LoopConfig, run_loop
+from headform.params import InvalidParameterError, preset
+from headform.reference import (
+    CALIBRATED,
+    FLOW_EXPONENT_BOUNDS,
+    RELATIVE_BOUNDS,
+    calibrate_base,
+    run_with_reference,
+)
+from headform.synthetic import SyntheticTest
+from headform_tools.cli import main
+
+SERIES = (
+    SyntheticTest("adult_0376", "adult", 0.376),
+    SyntheticTest("adult_0500", "adult", 0.500),
+    SyntheticTest("adult_0880", "adult", 0.880),
+    SyntheticTest("child_0376", "child", 0.376),
+)
+EFFECTS = ("sensor_gain_error", "drop_height_error", "support_compliance")
+"""Three effects with clear signatures (proportional, delta-v, pulse length), to keep the cost
+low; the viscoelastic effect is tried on its own below."""
+CONFIG = LoopConfig(effects=EFFECTS)
+
+
+@pytest.fixture(scope="module")
+def calibrated() -> tuple[dict[str, float], dict]:
+    reference = independent_dataset(None, tests=SERIES, seed=11)
+    return calibrate_base(reference, CONFIG)
+
+
+def _run(hidden: str | None, calibrated, config: LoopConfig = CONFIG, pre_s: float = 0.005):
+    data = independent_dataset(hidden, tests=SERIES, seed=3, pre_trigger_s=pre_s)
+    values, _ = calibrated
+    return run_loop(data, replace(config, base_params=tuple(values.items()))).report
+
+
+def test_calibration_moves_the_base_within_bounds_and_halves_the_reference_peak_error(
+    calibrated,
+) -> None:
+    values, report = calibrated
+    adult = preset("adult")
+    assert report["before"] == {n: getattr(adult, n) for n in CALIBRATED}
+    assert set(values) == set(CALIBRATED) and report["after"] == values
+    for name in CALIBRATED[:2]:
+        lo, hi = report["bounds"][name]
+        assert lo <= values[name] <= hi
+        assert RELATIVE_BOUNDS[0] * 0.999 <= lo / getattr(adult, name)
+        assert hi / getattr(adult, name) <= RELATIVE_BOUNDS[1] * 1.001
+    assert FLOW_EXPONENT_BOUNDS[0] <= values["skin_flow_exponent"] <= FLOW_EXPONENT_BOUNDS[1]
+    assert report["chi2_after"] < 0.5 * report["chi2_before"]
+    before, after = report["error_before"], report["error_after"]
+    assert after["peak_pct"] <= 0.5 * before["peak_pct"]
+    assert after["hic36_pct"] < before["hic36_pct"]
+    assert [t["name"] for t in report["per_test"]] == [s.name for s in SERIES]
+    for t in report["per_test"]:
+        assert set(t["before"]) == set(t["after"]) >= {"peak_pct", "hic36_pct", "nrmse"}
+
+
+def test_control_with_a_reference_claims_nothing(calibrated) -> None:
+    r = _run(None, calibrated)
+    assert r["decision"] == "none" and r["effect"] is None
+    assert r["config"]["base_params"] == calibrated[0]
+
+
+def test_support_compliance_is_named_and_halves_the_peak_error(calibrated) -> None:
+    r = _run("support_compliance", calibrated)
+    assert r["effect"] == "support_compliance" and not r["effect_at_bound"]
+    assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+    assert r["error_after"]["nrmse"] <= 0.75 * r["error_before"]["nrmse"]
+    fitted = r["effects_ranked"][0]["parameters"]["support_compliance_m_per_n"]
+    assert fitted == pytest.approx(1.4e-8, rel=0.5)  # the hidden 1.4e-8 m/N
+
+
+def test_a_1_ms_pre_trigger_is_read_and_the_control_claims_nothing(calibrated) -> None:
+    r = _run(None, calibrated, pre_s=0.001)
+    assert r["decision"] == "none"
+    assert all(t["noise_floor"]["source"] for t in r["per_test"])
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: gain fitted 0.939 (hidden 0.95) with dBIC -47 but leave-one-out -10 (not < -10) "
+    "and the drop height (-53 mm) as good: the base's shape mismatch (dispersion ~800) hides a "
+    "5 % gain among the amplitude effects"))  # fmt: skip
+def test_sensor_gain_error_is_named(calibrated) -> None:
+    r = _run("sensor_gain_error", calibrated)
+    assert r["effect"] == "sensor_gain_error"
+    assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: drop height fitted -36 mm (hidden -25 mm) with dBIC -19 but leave-one-out +24: "
+    "not claimed; the gain (0.96) explains it almost as well"))  # fmt: skip
+def test_drop_height_error_is_named(calibrated) -> None:
+    r = _run("drop_height_error", calibrated)
+    assert r["effect"] == "drop_height_error"
+    assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: relative to the peak/HIC-recalibrated base the viscoelastic effect still fits "
+    "the pulse shape of the other model form (G1 x0.84, tau x0.60, dBIC -90) and is claimed on "
+    "the effect-free control"))  # fmt: skip
+def test_control_claims_nothing_with_the_viscoelastic_effect_in_the_library(calibrated) -> None:
+    r = _run(None, calibrated, LoopConfig(effects=("skin_viscoelasticity",)))
+    assert r["decision"] == "none"
+
+
+def test_reference_errors_are_named() -> None:
+    with pytest.raises(InvalidParameterError, match="reference"):
+        calibrate_base([], CONFIG)
+    with pytest.raises(InvalidParameterError, match="base_params"):
+        calibrate_base([], replace(CONFIG, base_params=(("skin_flow_exponent", 2.0),)))
+    with pytest.raises(InvalidParameterError, match="base_params"):
+        LoopConfig(base_params=(("humidity", 1.0),)).validate()
+
+
+def test_cli_loop_with_reference_writes_the_calibration(tmp_path, capsys) -> None:
+    one = (SyntheticTest("adult_0500", "adult", 0.5),)
+    write_independent_dataset(tmp_path / "ref", None, tests=one, seed=5)
+    write_independent_dataset(tmp_path / "data", "sensor_gain_error", tests=one, seed=6)
+    out = tmp_path / "out"
+    assert main(["loop", str(tmp_path / "data"), "--reference", str(tmp_path / "ref"),
+                 "--out", str(out), "--effects", "sensor_gain_error"]) == 0  # fmt: skip
+    report = json.loads((out / "report.json").read_text())
+    cal = report["reference_calibration"]
+    assert cal["tests"] == ["adult_0500"] and cal["folder"] == str(tmp_path / "ref")
+    assert report["config"]["base_params"] == cal["after"]
+    assert math.isfinite(cal["error_after"]["peak_pct"])
+    assert "reference" in capsys.readouterr().out
+    assert main(["loop", str(tmp_path / "data"), "--reference", str(tmp_path / "nothing"),
+                 "--out", str(out)]) == 2  # fmt: skip
+
+
+def test_run_with_reference_adds_the_calibration_to_the_report() -> None:
+    one = (SyntheticTest("adult_0500", "adult", 0.5),)
+    ref = independent_dataset(None, tests=one, seed=5)
+    data = independent_dataset("sensor_gain_error", tests=one, seed=6)
+    r = run_with_reference(data, ref, LoopConfig(effects=("sensor_gain_error",))).report
+    assert r["reference_calibration"]["after"] == r["config"]["base_params"]
