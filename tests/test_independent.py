@@ -21,6 +21,7 @@ from headform.independent import (
     sphere_from_params,
     write_independent_dataset,
 )
+from headform.loop import LoopConfig, run_loop
 from headform.measured import TestConditions, read_dataset
 from headform.metrics import impact_metrics
 from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2, DropConditions, InvalidParameterError
@@ -34,6 +35,8 @@ SERIES = (
     SyntheticTest("child_0376", "child", 0.376),
 )
 """The loop tests' small series: three adult heights and the child."""
+LOOP_EFFECTS = LoopConfig(effects=("sensor_gain_error", "drop_height_error", "support_compliance"))
+"""Three effects with clear signatures, to keep the loop's cost low."""
 
 
 def _sphere(**changes: object) -> SphereModel:
@@ -185,3 +188,23 @@ def test_bad_generator_input_is_named() -> None:
     with pytest.raises(InvalidParameterError, match="effect"):
         independent_dataset("humidity")
     assert effect("sensor_gain_error").kind == "measurement"
+
+
+# ---------------------------------------------------------------------- the loop, no reference
+def test_loop_names_a_compliant_support_of_the_other_model_form() -> None:
+    data = independent_dataset("support_compliance", tests=SERIES, seed=3)
+    r = run_loop(data, LOOP_EFFECTS).report
+    assert r["effect"] == "support_compliance" and not r["effect_at_bound"]
+    assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+    assert r["error_after"]["nrmse"] <= 0.75 * r["error_before"]["nrmse"]
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: without a reference series the base model's own mismatch with the other model "
+    "form (FE peaks +4 % to +22 % above the generator's from 376 to 880 mm, a shorter pulse) is "
+    "claimed: support_compliance at its bound 2e-8 m/N (dBIC -512) on the effect-free control, "
+    "skin_viscoelasticity (G1 x2 at its bound, tau x0.26) when it is the effect searched; with "
+    "a reference (tests/test_reference.py) nothing is claimed"))  # fmt: skip
+def test_loop_without_reference_claims_nothing_on_an_effect_free_control() -> None:
+    data = independent_dataset(None, tests=SERIES, seed=3)
+    assert run_loop(data, LOOP_EFFECTS).report["decision"] == "none"

@@ -93,9 +93,10 @@ def test_a_1_ms_pre_trigger_is_read_and_the_control_claims_nothing(calibrated) -
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: gain fitted 0.939 (hidden 0.95) with dBIC -47 but leave-one-out -10 (not < -10) "
-    "and the drop height (-53 mm) as good: the base's shape mismatch (dispersion ~800) hides a "
-    "5 % gain among the amplitude effects"))  # fmt: skip
+    "measured: ambiguous between drop_height_error (-53 mm, dBIC -69, leave-one-out -23) and "
+    "sensor_gain_error (0.932 for the hidden 0.95, dBIC -63, leave-one-out -12): the base's "
+    "remaining shape mismatch (dispersion ~780) leaves the two amplitude effects apart by less "
+    "than the ambiguity margin"))  # fmt: skip
 def test_sensor_gain_error_is_named(calibrated) -> None:
     r = _run("sensor_gain_error", calibrated)
     assert r["effect"] == "sensor_gain_error"
@@ -103,8 +104,8 @@ def test_sensor_gain_error_is_named(calibrated) -> None:
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: drop height fitted -36 mm (hidden -25 mm) with dBIC -19 but leave-one-out +24: "
-    "not claimed; the gain (0.96) explains it almost as well"))  # fmt: skip
+    "measured: nothing claimed: drop height fitted -40 mm (hidden -25 mm) with dBIC -32 but "
+    "leave-one-out +9; the gain (0.958) explains it almost as well"))  # fmt: skip
 def test_drop_height_error_is_named(calibrated) -> None:
     r = _run("drop_height_error", calibrated)
     assert r["effect"] == "drop_height_error"
@@ -113,8 +114,8 @@ def test_drop_height_error_is_named(calibrated) -> None:
 
 @pytest.mark.xfail(strict=True, reason=(
     "measured: relative to the peak/HIC-recalibrated base the viscoelastic effect still fits "
-    "the pulse shape of the other model form (G1 x0.84, tau x0.60, dBIC -90) and is claimed on "
-    "the effect-free control"))  # fmt: skip
+    "the other model form's pulse shape (G1 x0.84, tau x0.59, dBIC -97, leave-one-out -35) "
+    "and is claimed on the effect-free control (its peak error 3.3 -> 10.9 %)"))  # fmt: skip
 def test_control_claims_nothing_with_the_viscoelastic_effect_in_the_library(calibrated) -> None:
     r = _run(None, calibrated, LoopConfig(effects=("skin_viscoelasticity",)))
     assert r["decision"] == "none"
