@@ -27,6 +27,12 @@ translated into the sphere's constants by :func:`sphere_from_params`: the skin's
 scales k, the viscoelastic branch's viscosity G1 tau scales alpha (the branch's dashpot limit:
 its relaxation time is well below the pulse), the friction coefficient is mu, the support
 spring and plate mass are the series plate. Measurement effects change the chain only.
+
+How it differs from the FE model (what the loop meets as model-form mismatch): at 376 mm the
+two agree in peak and HIC36 (adult 246 / 885 here, the FE's calibrated 255 / 875 in version 2),
+but the sphere's pulse lasts about 4 ms against the FE's 3.2 ms (the seed reports laboratory
+pulses longer than its model's) and its peak grows more slowly with speed (880 mm: 416 g here,
+509 g for the FE, 405 g in the laboratory).
 """
 
 from __future__ import annotations
