@@ -21,6 +21,7 @@ from headform.reference import (
     RELATIVE_BOUNDS,
     calibrate_base,
     run_with_reference,
+    scalar_summary,
 )
 from headform.synthetic import SyntheticTest
 from headform_tools.cli import main
@@ -77,8 +78,9 @@ def test_control_with_a_reference_claims_nothing(calibrated) -> None:
     assert r["config"]["base_params"] == calibrated[0]
 
 
-def test_support_compliance_is_named_and_halves_the_peak_error(calibrated) -> None:
-    r = _run("support_compliance", calibrated)
+@pytest.mark.parametrize("pre_s", [0.005, 0.001])
+def test_support_compliance_is_named_and_halves_the_peak_error(calibrated, pre_s) -> None:
+    r = _run("support_compliance", calibrated, pre_s=pre_s)
     assert r["effect"] == "support_compliance" and not r["effect_at_bound"]
     assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
     assert r["error_after"]["nrmse"] <= 0.75 * r["error_before"]["nrmse"]
@@ -119,6 +121,16 @@ def test_drop_height_error_is_named(calibrated) -> None:
 def test_control_claims_nothing_with_the_viscoelastic_effect_in_the_library(calibrated) -> None:
     r = _run(None, calibrated, LoopConfig(effects=("skin_viscoelasticity",)))
     assert r["decision"] == "none"
+
+
+def test_scalar_summary_filters_an_unfiltered_record_at_cfc_1000() -> None:
+    one = (SyntheticTest("adult_0500", "adult", 0.5),)
+    (raw,) = independent_dataset(None, tests=one, noise_g=0.0, declared_filter="none", seed=4)
+    (cfc,) = independent_dataset(None, tests=one, noise_g=0.0, declared_filter="CFC1000", seed=4)
+    a, b = scalar_summary([raw]).tests[0], scalar_summary([cfc]).tests[0]
+    assert a.peak_g == pytest.approx(b.peak_g, rel=0.01)
+    assert a.hic36 == pytest.approx(b.hic36, rel=0.01)
+    assert (a.hic15, a.conditions.filter) == (None, "none")
 
 
 def test_reference_errors_are_named() -> None:
