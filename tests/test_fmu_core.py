@@ -338,7 +338,9 @@ def test_certification_outputs_are_the_direct_solvers_scoring(headform: str) -> 
     assert 0.0036 < core._sim.history[m_final - 1, itg.H_TIME] < 0.0050
     direct = simulate_drop(preset(headform), DropConditions())
     for name, value in zip(names, core.get_real([VR[n] for n in names]), strict=True):
-        assert value == pytest.approx(getattr(direct, name), rel=1e-9), name
+        # the same history; the CFC filter runs over records of different length (the FMU's
+        # scored samples, the direct run's to its stop), which moves the metrics by ~3e-9
+        assert value == pytest.approx(getattr(direct, name), rel=1e-8), name
     assert direct.peak_g < core.get_real([VR["peak_unfiltered_g"]])[0]
 
 

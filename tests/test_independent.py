@@ -199,12 +199,9 @@ def test_loop_names_a_compliant_support_of_the_other_model_form() -> None:
     assert r["error_after"]["nrmse"] <= 0.75 * r["error_before"]["nrmse"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: without a reference series the base model's own mismatch with the other model "
-    "form (FE peaks +4 % to +22 % above the generator's from 376 to 880 mm, a shorter pulse) is "
-    "claimed: support_compliance at its bound 2e-8 m/N (dBIC -512) on the effect-free control, "
-    "skin_viscoelasticity (G1 x2 at its bound, tau x0.26) when it is the effect searched; with "
-    "a reference (tests/test_reference.py) nothing is claimed"))  # fmt: skip
+# Measured: with model version 2's skin (the linear Prony branch, FE peaks +4 % to +22 % above
+# the generator's from 376 to 880 mm) the loop claimed support_compliance at its bound on this
+# control (dBIC -512); with version 3's it claims nothing.
 def test_loop_without_reference_claims_nothing_on_an_effect_free_control() -> None:
     data = independent_dataset(None, tests=SERIES, seed=3)
     assert run_loop(data, LOOP_EFFECTS).report["decision"] == "none"

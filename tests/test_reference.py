@@ -50,7 +50,7 @@ def _run(hidden: str | None, calibrated, config: LoopConfig = CONFIG, pre_s: flo
     return run_loop(data, replace(config, base_params=tuple(values.items()))).report
 
 
-def test_calibration_moves_the_base_within_bounds_and_halves_the_reference_peak_error(
+def test_calibration_moves_the_base_within_bounds_and_reduces_the_reference_error(
     calibrated,
 ) -> None:
     values, report = calibrated
@@ -65,7 +65,9 @@ def test_calibration_moves_the_base_within_bounds_and_halves_the_reference_peak_
     assert FLOW_EXPONENT_BOUNDS[0] <= values["skin_flow_exponent"] <= FLOW_EXPONENT_BOUNDS[1]
     assert report["chi2_after"] < 0.5 * report["chi2_before"]
     before, after = report["error_before"], report["error_after"]
-    assert after["peak_pct"] <= 0.5 * before["peak_pct"]
+    # the peak error was halved from model version 2's base (8.6 -> 3.3 %); version 3's base is
+    # closer to the generator before the calibration already
+    assert after["peak_pct"] < before["peak_pct"]
     assert after["hic36_pct"] < before["hic36_pct"]
     assert [t["name"] for t in report["per_test"]] == [s.name for s in SERIES]
     for t in report["per_test"]:

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from headform.measured import MeasuredTest, TestConditions, write_test
+from headform.measured import MeasuredTest, write_test
 from headform.params import (
     G_UNIT_M_PER_S2,
     GRAVITY_M_PER_S2,
@@ -53,7 +53,7 @@ from headform.params import (
     HeadformParams,
     InvalidParameterError,
 )
-from headform.synthetic import HIDDEN_EFFECTS, SyntheticTest, hidden_setup, lab_record
+from headform.synthetic import HIDDEN_EFFECTS, SyntheticTest, recorded_dataset
 
 CONTACT_STIFFNESS_N_PER_M_N = 1.06e7
 """k of the contact law (N / m^n, the adult's and the child's). With :data:`CONTACT_EXPONENT`
@@ -382,27 +382,18 @@ def independent_dataset(
     """The tests of one independent data set with the effect ``hidden`` (None: noise only);
     ``values`` default to :data:`INDEPENDENT_EFFECTS` [hidden]. The same options and record
     layout as :func:`headform.synthetic.synthetic_dataset`."""
-    fx, values, settings = hidden_setup(hidden, values, INDEPENDENT_EFFECTS)
-    rng = np.random.default_rng(seed)
-    out = []
-    for spec in tests:
-        declared = TestConditions(
-            headform=spec.headform,
-            drop_height_m=spec.drop_height_m,
-            sample_rate_hz=sample_rate_hz,
-            filter=declared_filter,
-            impact_angle_deg=spec.impact_angle_deg,
-        )
-        nominal, conditions = declared.headform_params(), declared.drop_conditions()
-        params = nominal
-        if fx is not None and fx.is_model:
-            params, conditions = fx.apply_model(params, conditions, values)
-        drop = simulate_sphere(sphere_from_params(params, nominal), conditions)
-        out.append(lab_record(
-            spec.name, declared, drop.time_s, drop.accel_g, settings, rng,
-            noise_g=noise_g, pre_trigger_s=pre_trigger_s, record_s=record_s,
-        ))  # fmt: skip
-    return out
+
+    def drop(
+        params: HeadformParams, nominal: HeadformParams, conditions: DropConditions
+    ) -> tuple[np.ndarray, np.ndarray]:
+        result = simulate_sphere(sphere_from_params(params, nominal), conditions)
+        return result.time_s, result.accel_g
+
+    return recorded_dataset(
+        hidden, values, INDEPENDENT_EFFECTS, drop, tests=tests, noise_g=noise_g,
+        sample_rate_hz=sample_rate_hz, declared_filter=declared_filter,
+        pre_trigger_s=pre_trigger_s, record_s=record_s, seed=seed,
+    )  # fmt: skip
 
 
 def write_independent_dataset(

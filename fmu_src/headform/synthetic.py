@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from headform.effects import ChainSettings, Effect, effect, lab_processing, samp
 from headform.effects import sampled_trace as _sampled_trace
 from headform.loop import simulate_trace
 from headform.measured import MeasuredTest, TestConditions, write_test
-from headform.params import InvalidParameterError
+from headform.params import DropConditions, HeadformParams, InvalidParameterError
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,43 @@ def synthetic_dataset(
 
     ``values`` default to :data:`HIDDEN_EFFECTS` [hidden].
     """
-    fx, values, settings = hidden_setup(hidden, values, HIDDEN_EFFECTS)
+
+    def drop(
+        params: HeadformParams, nominal: HeadformParams, conditions: DropConditions
+    ) -> tuple[np.ndarray, np.ndarray]:
+        trace = simulate_trace(params, conditions)
+        return trace.time_s, trace.accel_g
+
+    return recorded_dataset(
+        hidden, values, HIDDEN_EFFECTS, drop, tests=tests, noise_g=noise_g,
+        sample_rate_hz=sample_rate_hz, declared_filter=declared_filter,
+        pre_trigger_s=pre_trigger_s, record_s=record_s, seed=seed,
+    )  # fmt: skip
+
+
+Drop = Callable[[HeadformParams, HeadformParams, DropConditions], tuple[np.ndarray, np.ndarray]]
+"""A generator's drop: (actual params, declared params, actual conditions) -> (time s, body-frame
+accelerometer g (n, 3))."""
+
+
+def recorded_dataset(
+    hidden: str | None,
+    values: dict[str, float | str] | None,
+    sizes: dict[str, dict[str, float | str]],
+    drop: Drop,
+    *,
+    tests: tuple[SyntheticTest, ...],
+    noise_g: float,
+    sample_rate_hz: float,
+    declared_filter: str,
+    pre_trigger_s: float,
+    record_s: float,
+    seed: int,
+) -> list[MeasuredTest]:
+    """The laboratory records of ``tests`` made by a generator's ``drop`` at the conditions with
+    the effect ``hidden`` applied (its ``values``, default ``sizes[hidden]``), through the
+    measurement chain with noise: the frame both generators share."""
+    fx, values, settings = hidden_setup(hidden, values, sizes)
     rng = np.random.default_rng(seed)
     out = []
     for spec in tests:
@@ -91,12 +128,13 @@ def synthetic_dataset(
             filter=declared_filter,
             impact_angle_deg=spec.impact_angle_deg,
         )
-        params, conditions = declared.headform_params(), declared.drop_conditions()
+        nominal, conditions = declared.headform_params(), declared.drop_conditions()
+        params = nominal
         if fx is not None and fx.is_model:
             params, conditions = fx.apply_model(params, conditions, values)
-        trace = simulate_trace(params, conditions)
+        time_s, accel_g = drop(params, nominal, conditions)
         out.append(lab_record(
-            spec.name, declared, trace.time_s, trace.accel_g, settings, rng,
+            spec.name, declared, time_s, accel_g, settings, rng,
             noise_g=noise_g, pre_trigger_s=pre_trigger_s, record_s=record_s,
         ))  # fmt: skip
     return out
