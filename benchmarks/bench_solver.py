@@ -7,7 +7,8 @@ returns the same figures as a dict.
   compiles every kernel (first drop minus second drop), the second loads them from that cache.
 * drop: ``simulate_drop`` of the adult 376 mm certification drop after JIT, median of N; the
   solver part (``DropResult.wall_s``: set-up and stepping) and the whole call (plus CFC filter
-  and HIC).
+  and HIC). The same drop with the power-law branch (``POWER_LAW``, m = 1.6: its decay costs
+  library calls per element) and on the seed's mesh, interleaved.
 * force pass: ``element_forces`` alone on the default mesh, deformed as at the peak of the drop,
   with the calibrated viscoelastic branch and without it. One integration point per element,
   so ns per element = ns per integration point.
@@ -41,6 +42,13 @@ from headform import element as element_module
 from headform import integrator as itg
 from headform.params import DropConditions, preset
 from headform.solver import Simulation, simulate_drop
+
+POWER_LAW = {
+    "skin_flow_exponent": 1.6,
+    "skin_relaxation_modulus_pa": 3.2e7,
+    "skin_relaxation_time_s": 3.3e-4,
+}
+"""The power-law flow branch (m = 1.6) of the coming default law, at its constants."""
 
 FMA_UNITS_PER_CORE = 2
 DOUBLES_PER_VECTOR = 8  # AVX-512
@@ -82,28 +90,39 @@ def compile_times() -> dict[str, float]:
 
 
 def drop_times(repeats: int) -> dict[str, float]:
-    """The default-mesh drop interleaved with the seed-mesh drop (the yardstick: the machine's
-    speed varies by 1.5x within an hour, so only runs made side by side compare)."""
+    """The default-mesh drop interleaved with the same drop with the power-law branch and with
+    the seed-mesh drop (the yardstick: the machine's speed varies by 1.5x within an hour, so
+    only runs made side by side compare)."""
     params = preset("adult")
+    power_law_params = preset("adult", **POWER_LAW)
     seed_params = preset("adult", mesh="seed")
     conditions = DropConditions(drop_height_m=0.376)
-    simulate_drop(params, conditions)  # JIT / cache load
-    solver, total, seed_solver = [], [], []
-    result = None
+    for p in (params, power_law_params, seed_params):
+        simulate_drop(p, conditions)  # JIT / cache load
+    solver, total, power_law_solver, seed_solver = [], [], [], []
+    result = power_law = None
     for _ in range(repeats):
         seed_solver.append(simulate_drop(seed_params, conditions).wall_s)
         start = time.perf_counter()
         result = simulate_drop(params, conditions)
         total.append(time.perf_counter() - start)
         solver.append(result.wall_s)
+        power_law = simulate_drop(power_law_params, conditions)
+        power_law_solver.append(power_law.wall_s)
     n_steps = len(result.time_s)
+    seed = statistics.median(seed_solver)
     return {
         "drop_solver_s": statistics.median(solver),
         "drop_total_s": statistics.median(total),
-        "seed_mesh_drop_solver_s": statistics.median(seed_solver),
+        "power_law_drop_solver_s": statistics.median(power_law_solver),
+        "seed_mesh_drop_solver_s": seed,
+        "drop_over_seed": statistics.median(solver) / seed,
+        "power_law_drop_over_seed": statistics.median(power_law_solver) / seed,
         "drop_steps": n_steps,
         "step_us": statistics.median(solver) / n_steps * 1e6,
+        "power_law_step_us": statistics.median(power_law_solver) / len(power_law.time_s) * 1e6,
         "peak_g": result.peak_g,
+        "power_law_peak_g": power_law.peak_g,
         "n_elements": result.n_elements,
     }
 
@@ -123,11 +142,17 @@ def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
 
 
 def force_pass_times(repeats: int = 2000) -> dict[str, float]:
-    sim = Simulation(preset("adult"), DropConditions(drop_height_m=0.376))
-    sim.step(int(0.002 / sim.dt_s))  # near the peak: contact, large strains, active branch
-    assert sim.history[:, itg.H_FN].max() > 0.0
+    conditions = DropConditions(drop_height_m=0.376)
+    linear = Simulation(preset("adult"), conditions)
+    power_law = Simulation(preset("adult", **POWER_LAW), conditions)
+    for sim in (linear, power_law):
+        sim.step(int(0.002 / sim.dt_s))  # near the peak: contact, large strains, active branch
+        assert sim.history[:, itg.H_FN].max() > 0.0
     out = {}
-    for label, g_relax in (("viscoelastic", None), ("elastic", 0.0)):
+    cases = (
+        ("viscoelastic", linear, None), ("elastic", linear, 0.0), ("power_law", power_law, None),
+    )  # fmt: skip
+    for label, sim, g_relax in cases:
         args = _kernel_arguments(sim, g_relax)
         f = args[-1]
         times = []
@@ -142,7 +167,7 @@ def force_pass_times(repeats: int = 2000) -> dict[str, float]:
     return out
 
 
-INDEX_NAMES = {"base", "o", "cb", "kp", "kf"}
+INDEX_NAMES = {"base", "o", "cb", "kp", "kf", "r", "t", "row", "first"}
 """Integer index variables of the force kernel (their arithmetic is not counted)."""
 
 
@@ -297,12 +322,17 @@ def main() -> None:
         ("numba cache load (warm start)", figures["cache_load_s"], "s"),
         ("import headform.solver", figures["import_s"], "s"),
         ("adult 376 mm drop, solver (median)", figures["drop_solver_s"] * 1e3, "ms"),
+        ("  power-law branch m = 1.6, interleaved", figures["power_law_drop_solver_s"] * 1e3, "ms"),
         ("  the seed's mesh, interleaved", figures["seed_mesh_drop_solver_s"] * 1e3, "ms"),
+        ("  ratio default / seed", figures["drop_over_seed"], "x"),
+        ("  ratio power law / seed", figures["power_law_drop_over_seed"], "x"),
         ("adult 376 mm drop, with CFC + HIC", figures["drop_total_s"] * 1e3, "ms"),
         ("steps per drop", figures["drop_steps"], ""),
         ("time per step", figures["step_us"], "us"),
+        ("  power-law branch", figures["power_law_step_us"], "us"),
         ("force pass, viscoelastic (default mesh)", figures["force_pass_viscoelastic_us"], "us"),
         ("force pass, elastic only", figures["force_pass_elastic_us"], "us"),
+        ("force pass, power-law branch m = 1.6", figures["force_pass_power_law_us"], "us"),
         ("force pass share of a step", 100.0 * figures["force_share_of_step"], "%"),
         ("ns per element integration point", figures["ns_per_element_viscoelastic"], "ns"),
         ("  elastic only", figures["ns_per_element_elastic"], "ns"),

@@ -102,30 +102,40 @@ def reference_quantities(
 
 
 LANES = 64
-"""Elements per block of the element array: the force kernel's vector loop runs over the lanes
+"""Elements per block of the element array: the force kernel's vector loops run over the lanes
 of a block, where every quantity is a contiguous row of LANES values."""
+
+ROW_STRIDE = LANES + 8
+"""Distance of two rows of a block (doubles). Not a power of two: rows 512 bytes apart fall into
+the same 8 of the 64 sets of the L1 cache, and the vector loops' accesses then keep missing."""
 
 # Rows of a block of the element array. The mesh's reference quantities (read-only), the
 # branch's state between steps and the kernel's per-pass scratch share one array, so that every
-# access of the vector loop is a constant offset from one base (LLVM then needs no run-time
+# access of the vector loops is a constant offset from one base (LLVM then needs no run-time
 # alias checks, which it will not emit for this many rows).
 ROW_BBAR = 0  # 24 rows: Bbar_a,i at 3 a + i
 ROW_GAMMA = 24  # 32 rows: gamma_k,a at 8 k + a
 ROW_VOL0 = 56
 ROW_KHG = 57  # hourglass stiffness
-ROW_X = 58  # 24 rows: node positions x_a,i at 3 a + i, gathered each pass
-ROW_OVERSTRESS = 82  # 6 rows: h 00 11 22 01 12 02
-ROW_CBAR = 88  # 6 rows: Cbar of the previous step, same order
-ROW_PV = 94  # 9 rows: the branch's P of the previous step, row-major
-ROW_FPREV = 103  # 9 rows: F of the previous step, row-major
-ROW_FORCE = 112  # 24 rows: element nodal forces at 3 a + i
-ROW_JAC = 136
-ROW_ENERGY = 137
-ROW_HOURGLASS = 138
-ROW_VISCOUS = 139
-ROW_DECAY = 140  # exp(-dt/tau) of the power-law branch, per element
-ROW_HALF_DECAY = 141  # exp(-dt/2tau)
-N_ROWS = 142
+ROW_OVERSTRESS = 58  # 6 rows: h 00 11 22 01 12 02
+ROW_CBAR = 64  # 6 rows: Cbar of the previous step, same order
+ROW_PV = 70  # 9 rows: the branch's P of the previous step, row-major
+ROW_FPREV = 79  # 9 rows: F of the previous step, row-major
+# scratch of one pass
+ROW_X = 88  # 24 rows: node positions x_a,i at 3 a + i
+ROW_GRAD = 112  # 9 rows: F, row-major
+ROW_TAU = 121  # 6 rows: Kirchhoff stress 00 11 22 01 12 02 (elastic, then plus the branch's)
+ROW_JAC = 127
+ROW_ENERGY = 128
+ROW_HOURGLASS = 129
+ROW_VISCOUS = 130
+ROW_DECAY = 131  # exp(-dt/tau) of the power-law branch, per element
+ROW_HALF_DECAY = 132  # exp(-dt/2tau)
+ROW_CUBE_ROOT = 133  # J^-1/3
+ROW_FORCE = 134  # 24 rows: element nodal forces at 3 a + i
+N_ROWS = 158
+BLOCK = N_ROWS * ROW_STRIDE
+"""Doubles per block."""
 
 
 def element_array(
@@ -135,33 +145,43 @@ def element_array(
     hourglass stiffness per element, no overstress, Cbar = F = identity; flat, in blocks of
     LANES elements (padding lanes have V0 = k = 0 and get no force)."""
     ne = vol0.shape[0]
-    rows = np.zeros((-(-ne // LANES) * LANES, N_ROWS))
+    n_blocks = -(-ne // LANES)
+    rows = np.zeros((n_blocks * LANES, N_ROWS))
     rows[:ne, ROW_BBAR : ROW_BBAR + 24] = bbar.reshape(ne, 24)
     rows[:ne, ROW_GAMMA : ROW_GAMMA + 32] = gamma.reshape(ne, 32)
     rows[:ne, ROW_VOL0] = vol0
     rows[:ne, ROW_KHG] = k_hg
     rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
     rows[:, [ROW_FPREV, ROW_FPREV + 4, ROW_FPREV + 8]] = 1.0
-    return np.ascontiguousarray(rows.reshape(-1, LANES, N_ROWS).transpose(0, 2, 1)).ravel()
-
-
-@nb.njit(cache=True, inline="always")
-def _lane_offset(e: int) -> int:
-    """Index of element e's entry in row 0 of its block (row r: add r * LANES)."""
-    return (e // LANES) * N_ROWS * LANES + e % LANES
+    blocks = np.zeros((n_blocks, N_ROWS, ROW_STRIDE))
+    blocks[:, :, :LANES] = rows.reshape(n_blocks, LANES, N_ROWS).transpose(0, 2, 1)
+    return blocks.ravel()
 
 
 @nb.njit(cache=True, inline="always")
 def _row3(b: np.ndarray, i: int, first: int) -> tuple[float, float, float]:
     """Lane i of rows first, first + 1, first + 2 of a block (a node's x or Bbar)."""
-    return b[first * LANES + i], b[(first + 1) * LANES + i], b[(first + 2) * LANES + i]
+    s = ROW_STRIDE
+    return b[first * s + i], b[(first + 1) * s + i], b[(first + 2) * s + i]
+
+
+@nb.njit(cache=True, inline="always")
+def _row9(b: np.ndarray, i: int, first: int) -> tuple:
+    """Lane i of the nine rows from first on (a 3x3 tensor, row-major)."""
+    s = ROW_STRIDE
+    r = first * s + i
+    return (
+        b[r], b[r + s], b[r + 2 * s], b[r + 3 * s], b[r + 4 * s], b[r + 5 * s],
+        b[r + 6 * s], b[r + 7 * s], b[r + 8 * s],
+    )  # fmt: skip
 
 
 @nb.njit(cache=True, inline="always")
 def _gamma(b: np.ndarray, i: int, a: int) -> tuple[float, float, float, float]:
     """Lane i of the four hourglass vectors' entries of node a."""
-    r = (ROW_GAMMA + a) * LANES + i
-    return b[r], b[r + 8 * LANES], b[r + 16 * LANES], b[r + 24 * LANES]
+    s = ROW_STRIDE
+    r = (ROW_GAMMA + a) * s + i
+    return b[r], b[r + 8 * s], b[r + 16 * s], b[r + 24 * s]
 
 
 @nb.njit(cache=True, inline="always")
@@ -192,27 +212,275 @@ def _hourglass_node(b: np.ndarray, i: int, a: int, q: tuple) -> tuple:
 @nb.njit(cache=True, inline="always")
 def _force_node(b: np.ndarray, i: int, a: int, p: tuple, q: tuple) -> None:
     """Node a's internal force V0 P Bbar_a + sum_k k gamma_k,a q_k (p holds V0 P, q holds k q)."""
+    s = ROW_STRIDE
     b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
     h0, h1, h2, h3 = _gamma(b, i, a)
-    row = (ROW_FORCE + 3 * a) * LANES + i
+    row = (ROW_FORCE + 3 * a) * s + i
     b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9]
-    b[row + LANES] = (
-        p[3] * b0 + p[4] * b1 + p[5] * b2 + h0 * q[1] + h1 * q[4] + h2 * q[7] + h3 * q[10]
-    )
-    b[row + 2 * LANES] = (
+    b[row + s] = p[3] * b0 + p[4] * b1 + p[5] * b2 + h0 * q[1] + h1 * q[4] + h2 * q[7] + h3 * q[10]
+    b[row + 2 * s] = (
         p[6] * b0 + p[7] * b1 + p[8] * b2 + h0 * q[2] + h1 * q[5] + h2 * q[8] + h3 * q[11]
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def _inverse(g: tuple, js: float) -> tuple:
+    """F^-1 (row-major) by cofactors, with js = J (1 for an inverted element)."""
+    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+    inv_j = 1.0 / js
+    return (
+        (f11 * f22 - f12 * f21) * inv_j,
+        (f02 * f21 - f01 * f22) * inv_j,
+        (f01 * f12 - f02 * f11) * inv_j,
+        (f12 * f20 - f10 * f22) * inv_j,
+        (f00 * f22 - f02 * f20) * inv_j,
+        (f02 * f10 - f00 * f12) * inv_j,
+        (f10 * f21 - f11 * f20) * inv_j,
+        (f01 * f20 - f00 * f21) * inv_j,
+        (f00 * f11 - f01 * f10) * inv_j,
     )
 
 
 @nb.njit(cache=True, inline="always")
 def _branch_work(b: np.ndarray, i: int, k: int, pv: float, grad: float) -> float:
     """Component k of (P_v(t_n-1) + P_v(t_n)) : (F(t_n) - F(t_n-1)); stores P_v and F of t_n."""
-    kp = (ROW_PV + k) * LANES + i
-    kf = (ROW_FPREV + k) * LANES + i
+    kp = (ROW_PV + k) * ROW_STRIDE + i
+    kf = (ROW_FPREV + k) * ROW_STRIDE + i
     work = (b[kp] + pv) * (grad - b[kf])
     b[kp] = pv
     b[kf] = grad
     return work
+
+
+@nb.njit(cache=True, inline="always")
+def _elastic_pass(b: np.ndarray, c10: float, c01: float, bulk: float) -> None:
+    """F, J, J^-1/3, the elastic Kirchhoff stress and V0 W of every lane of a block."""
+    s = ROW_STRIDE
+    zero9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(LANES):
+        # the eight nodes are written out: a loop over them would be the innermost loop,
+        # and LLVM vectorises only innermost loops (here: the one over the lanes)
+        g = _gradient_node(b, i, 0, zero9)
+        g = _gradient_node(b, i, 1, g)
+        g = _gradient_node(b, i, 2, g)
+        g = _gradient_node(b, i, 3, g)
+        g = _gradient_node(b, i, 4, g)
+        g = _gradient_node(b, i, 5, g)
+        g = _gradient_node(b, i, 6, g)
+        g = _gradient_node(b, i, 7, g)
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+        r = ROW_GRAD * s + i
+        b[r] = f00
+        b[r + s] = f01
+        b[r + 2 * s] = f02
+        b[r + 3 * s] = f10
+        b[r + 4 * s] = f11
+        b[r + 5 * s] = f12
+        b[r + 6 * s] = f20
+        b[r + 7 * s] = f21
+        b[r + 8 * s] = f22
+        # J and J^-1/3 as the material law computes them, so that LLVM computes them once
+        jac = (
+            f00 * (f11 * f22 - f12 * f21)
+            - f01 * (f10 * f22 - f12 * f20)
+            + f02 * (f10 * f21 - f11 * f20)
+        )
+        b[ROW_JAC * s + i] = jac
+        b[ROW_CUBE_ROOT * s + i] = inverse_cube_root(jac if jac > 0.0 else 1.0)
+        okf = 1.0 if jac > 0.0 else 0.0  # inverted (or padding) lanes: no force
+        t00, t11, t22, t01, t12, t02, wd, _ = mooney_rivlin_kirchhoff(
+            f00, f01, f02, f10, f11, f12, f20, f21, f22, c10, c01, bulk
+        )
+        t = ROW_TAU * s + i
+        b[t] = t00
+        b[t + s] = t11
+        b[t + 2 * s] = t22
+        b[t + 3 * s] = t01
+        b[t + 4 * s] = t12
+        b[t + 5 * s] = t02
+        b[ROW_ENERGY * s + i] = b[ROW_VOL0 * s + i] * okf * wd
+
+
+@nb.njit(cache=True, inline="always")
+def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) -> None:
+    """exp(-dt/tau) and exp(-dt/2tau) of every lane, with the power-law relaxation time of the
+    previous step's overstress: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1). (A loop of
+    its own: its library calls keep it scalar, and they would keep the branch's loop scalar.)"""
+    s = ROW_STRIDE
+    scale2 = 1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA)
+    for i in range(LANES):
+        s2 = 0.0
+        for k in range(6):
+            h = b[(ROW_OVERSTRESS + k) * s + i]
+            s2 += h * h if k < 3 else 2.0 * h * h
+        e_decay = 1.0
+        if s2 > 0.0:
+            rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(s2 * scale2))
+            e_decay = math.exp(-rate)
+        b[ROW_DECAY * s + i] = e_decay
+        b[ROW_HALF_DECAY * s + i] = math.sqrt(e_decay)
+
+
+@nb.njit(cache=True, inline="always")
+def _viscous_pass(
+    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool
+) -> None:
+    """The viscoelastic branch of every lane: update its overstress, add its Kirchhoff stress
+    to ROW_TAU and store V0 times its work over the step that just ended in ROW_VISCOUS."""
+    s = ROW_STRIDE
+    for i in range(LANES):
+        g = _row9(b, i, ROW_GRAD)
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+        jac = b[ROW_JAC * s + i]
+        ok = jac > 0.0
+        js = jac if ok else 1.0
+        okf = 1.0 if ok else 0.0
+        i00, i01, i02, i10, i11, i12, i20, i21, i22 = _inverse(g, js)
+        v0 = b[ROW_VOL0 * s + i] * okf
+        # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
+        y = b[ROW_CUBE_ROOT * s + i]
+        j23 = y * y
+        c00 = j23 * (f00 * f00 + f10 * f10 + f20 * f20)
+        c11 = j23 * (f01 * f01 + f11 * f11 + f21 * f21)
+        c22 = j23 * (f02 * f02 + f12 * f12 + f22 * f22)
+        c01_ = j23 * (f00 * f01 + f10 * f11 + f20 * f21)
+        c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
+        c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
+        # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
+        e_decay = b[ROW_DECAY * s + i] if power_law else decay
+        e_half = b[ROW_HALF_DECAY * s + i] if power_law else half_decay
+        hg = e_half * g_relax
+        o = ROW_OVERSTRESS * s + i
+        cb = ROW_CBAR * s + i
+        h00 = e_decay * b[o] + hg * (c00 - b[cb])
+        h11 = e_decay * b[o + s] + hg * (c11 - b[cb + s])
+        h22 = e_decay * b[o + 2 * s] + hg * (c22 - b[cb + 2 * s])
+        h01 = e_decay * b[o + 3 * s] + hg * (c01_ - b[cb + 3 * s])
+        h12 = e_decay * b[o + 4 * s] + hg * (c12_ - b[cb + 4 * s])
+        h02 = e_decay * b[o + 5 * s] + hg * (c02_ - b[cb + 5 * s])
+        b[o] = h00
+        b[o + s] = h11
+        b[o + 2 * s] = h22
+        b[o + 3 * s] = h01
+        b[o + 4 * s] = h12
+        b[o + 5 * s] = h02
+        b[cb] = c00
+        b[cb + s] = c11
+        b[cb + 2 * s] = c22
+        b[cb + 3 * s] = c01_
+        b[cb + 4 * s] = c12_
+        b[cb + 5 * s] = c02_
+        # push forward: tau_v = dev(F h F^T)
+        m00 = f00 * h00 + f01 * h01 + f02 * h02
+        m01 = f00 * h01 + f01 * h11 + f02 * h12
+        m02 = f00 * h02 + f01 * h12 + f02 * h22
+        m10 = f10 * h00 + f11 * h01 + f12 * h02
+        m11 = f10 * h01 + f11 * h11 + f12 * h12
+        m12 = f10 * h02 + f11 * h12 + f12 * h22
+        m20 = f20 * h00 + f21 * h01 + f22 * h02
+        m21 = f20 * h01 + f21 * h11 + f22 * h12
+        m22 = f20 * h02 + f21 * h12 + f22 * h22
+        v00 = m00 * f00 + m01 * f01 + m02 * f02
+        v11 = m10 * f10 + m11 * f11 + m12 * f12
+        v22 = m20 * f20 + m21 * f21 + m22 * f22
+        v01 = m00 * f10 + m01 * f11 + m02 * f12
+        v12 = m10 * f20 + m11 * f21 + m12 * f22
+        v02 = m00 * f20 + m01 * f21 + m02 * f22
+        tr = (v00 + v11 + v22) / 3.0
+        v00 -= tr
+        v11 -= tr
+        v22 -= tr
+        t = ROW_TAU * s + i
+        b[t] += v00
+        b[t + s] += v11
+        b[t + 2 * s] += v22
+        b[t + 3 * s] += v01
+        b[t + 4 * s] += v12
+        b[t + 5 * s] += v02
+        # work of the branch over the step that just ended, trapezoidal in the stress:
+        # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
+        pv = (
+            v00 * i00 + v01 * i01 + v02 * i02,
+            v00 * i10 + v01 * i11 + v02 * i12,
+            v00 * i20 + v01 * i21 + v02 * i22,
+            v01 * i00 + v11 * i01 + v12 * i02,
+            v01 * i10 + v11 * i11 + v12 * i12,
+            v01 * i20 + v11 * i21 + v12 * i22,
+            v02 * i00 + v12 * i01 + v22 * i02,
+            v02 * i10 + v12 * i11 + v22 * i12,
+            v02 * i20 + v12 * i21 + v22 * i22,
+        )
+        viscous = (
+            _branch_work(b, i, 0, pv[0], f00) + _branch_work(b, i, 1, pv[1], f01)
+            + _branch_work(b, i, 2, pv[2], f02) + _branch_work(b, i, 3, pv[3], f10)
+            + _branch_work(b, i, 4, pv[4], f11) + _branch_work(b, i, 5, pv[5], f12)
+            + _branch_work(b, i, 6, pv[6], f20) + _branch_work(b, i, 7, pv[7], f21)
+            + _branch_work(b, i, 8, pv[8], f22)
+        )  # fmt: skip
+        b[ROW_VISCOUS * s + i] = 0.5 * v0 * viscous
+
+
+@nb.njit(cache=True, inline="always")
+def _force_pass(b: np.ndarray) -> None:
+    """The nodal forces of every lane from its stress and hourglass displacements, and the
+    hourglass energy."""
+    s = ROW_STRIDE
+    zero12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for i in range(LANES):
+        g = _row9(b, i, ROW_GRAD)
+        jac = b[ROW_JAC * s + i]
+        ok = jac > 0.0
+        js = jac if ok else 1.0
+        okf = 1.0 if ok else 0.0
+        i00, i01, i02, i10, i11, i12, i20, i21, i22 = _inverse(g, js)
+        v0 = b[ROW_VOL0 * s + i] * okf
+        t = ROW_TAU * s + i
+        t00 = b[t]
+        t11 = b[t + s]
+        t22 = b[t + 2 * s]
+        t01 = b[t + 3 * s]
+        t12 = b[t + 4 * s]
+        t02 = b[t + 5 * s]
+        # first Piola-Kirchhoff P = tau F^-T, times V0
+        p = (
+            (t00 * i00 + t01 * i01 + t02 * i02) * v0,
+            (t00 * i10 + t01 * i11 + t02 * i12) * v0,
+            (t00 * i20 + t01 * i21 + t02 * i22) * v0,
+            (t01 * i00 + t11 * i01 + t12 * i02) * v0,
+            (t01 * i10 + t11 * i11 + t12 * i12) * v0,
+            (t01 * i20 + t11 * i21 + t12 * i22) * v0,
+            (t02 * i00 + t12 * i01 + t22 * i02) * v0,
+            (t02 * i10 + t12 * i11 + t22 * i12) * v0,
+            (t02 * i20 + t12 * i21 + t22 * i22) * v0,
+        )
+        # hourglass "displacements" q_k = sum_a gamma_k,a x_a
+        q = _hourglass_node(b, i, 0, zero12)
+        q = _hourglass_node(b, i, 1, q)
+        q = _hourglass_node(b, i, 2, q)
+        q = _hourglass_node(b, i, 3, q)
+        q = _hourglass_node(b, i, 4, q)
+        q = _hourglass_node(b, i, 5, q)
+        q = _hourglass_node(b, i, 6, q)
+        q = _hourglass_node(b, i, 7, q)
+        kh = b[ROW_KHG * s + i] * okf
+        q2 = (
+            q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] + q[4] * q[4] + q[5] * q[5]
+            + q[6] * q[6] + q[7] * q[7] + q[8] * q[8] + q[9] * q[9] + q[10] * q[10]
+            + q[11] * q[11]
+        )  # fmt: skip
+        b[ROW_HOURGLASS * s + i] = 0.5 * kh * q2
+        kq = (
+            kh * q[0], kh * q[1], kh * q[2], kh * q[3], kh * q[4], kh * q[5],
+            kh * q[6], kh * q[7], kh * q[8], kh * q[9], kh * q[10], kh * q[11],
+        )  # fmt: skip
+        _force_node(b, i, 0, p, kq)
+        _force_node(b, i, 1, p, kq)
+        _force_node(b, i, 2, p, kq)
+        _force_node(b, i, 3, p, kq)
+        _force_node(b, i, 4, p, kq)
+        _force_node(b, i, 5, p, kq)
+        _force_node(b, i, 6, p, kq)
+        _force_node(b, i, 7, p, kq)
 
 
 @nb.njit(cache=True, fastmath=FAST, error_model="numpy")
@@ -233,10 +501,13 @@ def element_forces(
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
 
     ``elem`` is the elements' array (:func:`element_array`, kept between steps: it carries the
-    branch's state). Three passes: gather the node positions into ``elem`` (scalar), the
-    constitutive update of every element (a loop over the LANES of each block with no
-    data-dependent control flow, which LLVM vectorises), scatter the element forces and sum the
-    energies (scalar).
+    branch's state). Per block of LANES elements: gather the node positions into ``elem``
+    (scalar); loops over the lanes with no data-dependent control flow, which LLVM vectorises:
+    the deformation gradient and the elastic stress, the power-law decay (scalar: library
+    calls), the viscoelastic branch, the nodal forces; scatter the element forces (scalar).
+    Separate loops rather than one: the long body of one loop left the core idle on its
+    dependency chains, and its many rows missed the L1 cache (measured 15 % slower). Last,
+    the energies are summed in element order.
 
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
     exp(-dt/2tau)``) updates its overstress (second Piola-Kirchhoff, ROW_OVERSTRESS) from the
@@ -252,203 +523,39 @@ def element_forces(
     ne = conn.shape[0]
     visc = g_relax > 0.0
     power_law = flow_exponent != 1.0
-    for e in range(ne):
-        base = _lane_offset(e)
-        for a in range(8):
-            n = conn[e, a]
-            for k in range(3):
-                elem[base + (ROW_X + 3 * a + k) * LANES] = x[n, k]
-        if visc and power_law:
-            # power-law flow: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1)
-            s2 = 0.0
-            for k in range(6):
-                h = elem[base + (ROW_OVERSTRESS + k) * LANES]
-                s2 += h * h if k < 3 else 2.0 * h * h
-            e_decay = 1.0
-            if s2 > 0.0:
-                ratio2 = s2 * (1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA))
-                rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(ratio2))
-                e_decay = math.exp(-rate)
-            elem[base + ROW_DECAY * LANES] = e_decay
-            elem[base + ROW_HALF_DECAY * LANES] = math.sqrt(e_decay)
-    zero9 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    zero12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    s = ROW_STRIDE
     for blk in range((ne + LANES - 1) // LANES):
-        b = elem[blk * N_ROWS * LANES : (blk + 1) * N_ROWS * LANES]
-        for i in range(LANES):
-            # the eight nodes are written out: a loop over them would be the innermost loop,
-            # and LLVM vectorises only innermost loops (here: the one over the lanes)
-            g = _gradient_node(b, i, 0, zero9)
-            g = _gradient_node(b, i, 1, g)
-            g = _gradient_node(b, i, 2, g)
-            g = _gradient_node(b, i, 3, g)
-            g = _gradient_node(b, i, 4, g)
-            g = _gradient_node(b, i, 5, g)
-            g = _gradient_node(b, i, 6, g)
-            g = _gradient_node(b, i, 7, g)
-            f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-            cof00 = f11 * f22 - f12 * f21
-            cof01 = f12 * f20 - f10 * f22
-            cof02 = f10 * f21 - f11 * f20
-            jac = f00 * cof00 + f01 * cof01 + f02 * cof02
-            b[ROW_JAC * LANES + i] = jac
-            ok = jac > 0.0
-            js = jac if ok else 1.0  # inverted (or padding) lanes: finite values, no force
-            okf = 1.0 if ok else 0.0
-            t00, t11, t22, t01, t12, t02, wd, _ = mooney_rivlin_kirchhoff(
-                f00, f01, f02, f10, f11, f12, f20, f21, f22, c10, c01, bulk
-            )
-            # inverse of F via cofactors
-            inv_j = 1.0 / js
-            i00 = cof00 * inv_j
-            i01 = (f02 * f21 - f01 * f22) * inv_j
-            i02 = (f01 * f12 - f02 * f11) * inv_j
-            i10 = cof01 * inv_j
-            i11 = (f00 * f22 - f02 * f20) * inv_j
-            i12 = (f02 * f10 - f00 * f12) * inv_j
-            i20 = cof02 * inv_j
-            i21 = (f01 * f20 - f00 * f21) * inv_j
-            i22 = (f00 * f11 - f01 * f10) * inv_j
-            v0 = b[ROW_VOL0 * LANES + i] * okf
-            if visc:
-                # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
-                y = inverse_cube_root(js)
-                j23 = y * y
-                c00 = j23 * (f00 * f00 + f10 * f10 + f20 * f20)
-                c11 = j23 * (f01 * f01 + f11 * f11 + f21 * f21)
-                c22 = j23 * (f02 * f02 + f12 * f12 + f22 * f22)
-                c01_ = j23 * (f00 * f01 + f10 * f11 + f20 * f21)
-                c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
-                c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
-                # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
-                e_decay = b[ROW_DECAY * LANES + i] if power_law else decay
-                e_half = b[ROW_HALF_DECAY * LANES + i] if power_law else half_decay
-                hg = e_half * g_relax
-                o = ROW_OVERSTRESS * LANES + i
-                cb = ROW_CBAR * LANES + i
-                h00 = e_decay * b[o] + hg * (c00 - b[cb])
-                h11 = e_decay * b[o + LANES] + hg * (c11 - b[cb + LANES])
-                h22 = e_decay * b[o + 2 * LANES] + hg * (c22 - b[cb + 2 * LANES])
-                h01 = e_decay * b[o + 3 * LANES] + hg * (c01_ - b[cb + 3 * LANES])
-                h12 = e_decay * b[o + 4 * LANES] + hg * (c12_ - b[cb + 4 * LANES])
-                h02 = e_decay * b[o + 5 * LANES] + hg * (c02_ - b[cb + 5 * LANES])
-                b[o] = h00
-                b[o + LANES] = h11
-                b[o + 2 * LANES] = h22
-                b[o + 3 * LANES] = h01
-                b[o + 4 * LANES] = h12
-                b[o + 5 * LANES] = h02
-                b[cb] = c00
-                b[cb + LANES] = c11
-                b[cb + 2 * LANES] = c22
-                b[cb + 3 * LANES] = c01_
-                b[cb + 4 * LANES] = c12_
-                b[cb + 5 * LANES] = c02_
-                # push forward: tau_v = dev(F h F^T)
-                m00 = f00 * h00 + f01 * h01 + f02 * h02
-                m01 = f00 * h01 + f01 * h11 + f02 * h12
-                m02 = f00 * h02 + f01 * h12 + f02 * h22
-                m10 = f10 * h00 + f11 * h01 + f12 * h02
-                m11 = f10 * h01 + f11 * h11 + f12 * h12
-                m12 = f10 * h02 + f11 * h12 + f12 * h22
-                m20 = f20 * h00 + f21 * h01 + f22 * h02
-                m21 = f20 * h01 + f21 * h11 + f22 * h12
-                m22 = f20 * h02 + f21 * h12 + f22 * h22
-                v00 = m00 * f00 + m01 * f01 + m02 * f02
-                v11 = m10 * f10 + m11 * f11 + m12 * f12
-                v22 = m20 * f20 + m21 * f21 + m22 * f22
-                v01 = m00 * f10 + m01 * f11 + m02 * f12
-                v12 = m10 * f20 + m11 * f21 + m12 * f22
-                v02 = m00 * f20 + m01 * f21 + m02 * f22
-                tr = (v00 + v11 + v22) / 3.0
-                v00 -= tr
-                v11 -= tr
-                v22 -= tr
-                t00 += v00
-                t11 += v11
-                t22 += v22
-                t01 += v01
-                t12 += v12
-                t02 += v02
-                # work of the branch over the step that just ended, trapezoidal in the stress:
-                # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
-                pv = (
-                    v00 * i00 + v01 * i01 + v02 * i02,
-                    v00 * i10 + v01 * i11 + v02 * i12,
-                    v00 * i20 + v01 * i21 + v02 * i22,
-                    v01 * i00 + v11 * i01 + v12 * i02,
-                    v01 * i10 + v11 * i11 + v12 * i12,
-                    v01 * i20 + v11 * i21 + v12 * i22,
-                    v02 * i00 + v12 * i01 + v22 * i02,
-                    v02 * i10 + v12 * i11 + v22 * i12,
-                    v02 * i20 + v12 * i21 + v22 * i22,
-                )
-                viscous = (
-                    _branch_work(b, i, 0, pv[0], f00) + _branch_work(b, i, 1, pv[1], f01)
-                    + _branch_work(b, i, 2, pv[2], f02) + _branch_work(b, i, 3, pv[3], f10)
-                    + _branch_work(b, i, 4, pv[4], f11) + _branch_work(b, i, 5, pv[5], f12)
-                    + _branch_work(b, i, 6, pv[6], f20) + _branch_work(b, i, 7, pv[7], f21)
-                    + _branch_work(b, i, 8, pv[8], f22)
-                )  # fmt: skip
-                b[ROW_VISCOUS * LANES + i] = 0.5 * v0 * viscous
-            # first Piola-Kirchhoff P = tau F^-T, times V0
-            p = (
-                (t00 * i00 + t01 * i01 + t02 * i02) * v0,
-                (t00 * i10 + t01 * i11 + t02 * i12) * v0,
-                (t00 * i20 + t01 * i21 + t02 * i22) * v0,
-                (t01 * i00 + t11 * i01 + t12 * i02) * v0,
-                (t01 * i10 + t11 * i11 + t12 * i12) * v0,
-                (t01 * i20 + t11 * i21 + t12 * i22) * v0,
-                (t02 * i00 + t12 * i01 + t22 * i02) * v0,
-                (t02 * i10 + t12 * i11 + t22 * i12) * v0,
-                (t02 * i20 + t12 * i21 + t22 * i22) * v0,
-            )
-            b[ROW_ENERGY * LANES + i] = v0 * wd
-            # hourglass "displacements" q_k = sum_a gamma_k,a x_a
-            q = _hourglass_node(b, i, 0, zero12)
-            q = _hourglass_node(b, i, 1, q)
-            q = _hourglass_node(b, i, 2, q)
-            q = _hourglass_node(b, i, 3, q)
-            q = _hourglass_node(b, i, 4, q)
-            q = _hourglass_node(b, i, 5, q)
-            q = _hourglass_node(b, i, 6, q)
-            q = _hourglass_node(b, i, 7, q)
-            kh = b[ROW_KHG * LANES + i] * okf
-            q2 = (
-                q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] + q[4] * q[4] + q[5] * q[5]
-                + q[6] * q[6] + q[7] * q[7] + q[8] * q[8] + q[9] * q[9] + q[10] * q[10]
-                + q[11] * q[11]
-            )  # fmt: skip
-            b[ROW_HOURGLASS * LANES + i] = 0.5 * kh * q2
-            kq = (
-                kh * q[0], kh * q[1], kh * q[2], kh * q[3], kh * q[4], kh * q[5],
-                kh * q[6], kh * q[7], kh * q[8], kh * q[9], kh * q[10], kh * q[11],
-            )  # fmt: skip
-            _force_node(b, i, 0, p, kq)
-            _force_node(b, i, 1, p, kq)
-            _force_node(b, i, 2, p, kq)
-            _force_node(b, i, 3, p, kq)
-            _force_node(b, i, 4, p, kq)
-            _force_node(b, i, 5, p, kq)
-            _force_node(b, i, 6, p, kq)
-            _force_node(b, i, 7, p, kq)
+        b = elem[blk * BLOCK : (blk + 1) * BLOCK]
+        first = blk * LANES
+        for e in range(first, min(first + LANES, ne)):
+            for a in range(8):
+                n = conn[e, a]
+                for k in range(3):
+                    b[(ROW_X + 3 * a + k) * s + e - first] = x[n, k]
+        _elastic_pass(b, c10, c01, bulk)
+        if visc:
+            if power_law:
+                _power_law_decay(b, flow_exponent, dt_over_tau)
+            _viscous_pass(b, g_relax, decay, half_decay, power_law)
+        _force_pass(b)
+        for e in range(first, min(first + LANES, ne)):
+            for a in range(8):
+                n = conn[e, a]
+                for k in range(3):
+                    f[n, k] -= b[(ROW_FORCE + 3 * a + k) * s + e - first]
     w_total = 0.0
     e_hg = 0.0
     w_visc = 0.0
     j_min = 1e30
     for e in range(ne):
-        base = _lane_offset(e)
-        jac = elem[base + ROW_JAC * LANES]
+        base = (e // LANES) * BLOCK + e % LANES
+        jac = elem[base + ROW_JAC * s]
         if jac < j_min:
             j_min = jac
-        w_total += elem[base + ROW_ENERGY * LANES]
-        e_hg += elem[base + ROW_HOURGLASS * LANES]
+        w_total += elem[base + ROW_ENERGY * s]
+        e_hg += elem[base + ROW_HOURGLASS * s]
         if visc:
-            w_visc += elem[base + ROW_VISCOUS * LANES]
-        for a in range(8):
-            n = conn[e, a]
-            for k in range(3):
-                f[n, k] -= elem[base + (ROW_FORCE + 3 * a + k) * LANES]
+            w_visc += elem[base + ROW_VISCOUS * s]
     return w_total, e_hg, w_visc, j_min
 
 
