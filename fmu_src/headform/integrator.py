@@ -247,15 +247,18 @@ def run_steps(
         for i in range(free.shape[0]):
             n = free[i]
             m = mass[n]
-            fz = f[n, 2] - m * g0
-            vk0 = v[n, 0] + half * f[n, 0] / m
-            vk1 = v[n, 1] + half * f[n, 1] / m
-            vk2 = v[n, 2] + half * fz / m
+            inv_m = 1.0 / m  # one division per node, not six
+            a_0 = f[n, 0] * inv_m
+            a_1 = f[n, 1] * inv_m
+            a_2 = (f[n, 2] - m * g0) * inv_m
+            vk0 = v[n, 0] + half * a_0
+            vk1 = v[n, 1] + half * a_1
+            vk2 = v[n, 2] + half * a_2
             kin += 0.5 * m * (vk0 * vk0 + vk1 * vk1 + vk2 * vk2)
             pot += m * g0 * x[n, 2]
-            v[n, 0] += kick * f[n, 0] / m
-            v[n, 1] += kick * f[n, 1] / m
-            v[n, 2] += kick * fz / m
+            v[n, 0] += kick * a_0
+            v[n, 1] += kick * a_1
+            v[n, 2] += kick * a_2
             x[n, 0] += dt * v[n, 0]
             x[n, 1] += dt * v[n, 1]
             x[n, 2] += dt * v[n, 2]
