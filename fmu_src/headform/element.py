@@ -506,8 +506,8 @@ def element_forces(
     the deformation gradient and the elastic stress, the power-law decay (scalar: library
     calls), the viscoelastic branch, the nodal forces; scatter the element forces (scalar).
     Separate loops rather than one: the long body of one loop left the core idle on its
-    dependency chains, and its many rows missed the L1 cache (measured 15 % slower). Last,
-    the energies are summed in element order.
+    dependency chains, and its many rows missed the L1 cache (measured 15 % slower). The
+    energies are summed in element order.
 
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
     exp(-dt/2tau)``) updates its overstress (second Piola-Kirchhoff, ROW_OVERSTRESS) from the
@@ -524,6 +524,10 @@ def element_forces(
     visc = g_relax > 0.0
     power_law = flow_exponent != 1.0
     s = ROW_STRIDE
+    w_total = 0.0
+    e_hg = 0.0
+    w_visc = 0.0
+    j_min = 1e30
     for blk in range((ne + LANES - 1) // LANES):
         b = elem[blk * BLOCK : (blk + 1) * BLOCK]
         first = blk * LANES
@@ -539,23 +543,18 @@ def element_forces(
             _viscous_pass(b, g_relax, decay, half_decay, power_law)
         _force_pass(b)
         for e in range(first, min(first + LANES, ne)):
+            i = e - first
+            jac = b[ROW_JAC * s + i]
+            if jac < j_min:
+                j_min = jac
+            w_total += b[ROW_ENERGY * s + i]
+            e_hg += b[ROW_HOURGLASS * s + i]
+            if visc:
+                w_visc += b[ROW_VISCOUS * s + i]
             for a in range(8):
                 n = conn[e, a]
                 for k in range(3):
-                    f[n, k] -= b[(ROW_FORCE + 3 * a + k) * s + e - first]
-    w_total = 0.0
-    e_hg = 0.0
-    w_visc = 0.0
-    j_min = 1e30
-    for e in range(ne):
-        base = (e // LANES) * BLOCK + e % LANES
-        jac = elem[base + ROW_JAC * s]
-        if jac < j_min:
-            j_min = jac
-        w_total += elem[base + ROW_ENERGY * s]
-        e_hg += elem[base + ROW_HOURGLASS * s]
-        if visc:
-            w_visc += elem[base + ROW_VISCOUS * s]
+                    f[n, k] -= b[(ROW_FORCE + 3 * a + k) * s + i]
     return w_total, e_hg, w_visc, j_min
 
 
