@@ -107,7 +107,8 @@ of a block, where every quantity is a contiguous row of LANES values."""
 
 ROW_STRIDE = LANES + 8
 """Distance of two rows of a block (doubles). Not a power of two: rows 512 bytes apart fall into
-the same 8 of the 64 sets of the L1 cache, and the vector loops' accesses then keep missing."""
+the same 8 of the 64 sets of the L1 cache (with 512-byte rows the one-loop kernel's lane loop
+took 10-25 % longer, measured on a loaded machine)."""
 
 # Rows of a block of the element array. The mesh's reference quantities (read-only), the
 # branch's state between steps and the kernel's per-pass scratch share one array, so that every
@@ -506,7 +507,7 @@ def element_forces(
     the deformation gradient and the elastic stress, the power-law decay (scalar: library
     calls), the viscoelastic branch, the nodal forces; scatter the element forces (scalar).
     Separate loops rather than one: the long body of one loop left the core idle on its
-    dependency chains, and its many rows missed the L1 cache (measured 15 % slower). The
+    dependency chains, and its many rows missed the L1 cache (measured 10-12 % slower). The
     energies are summed in element order.
 
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
