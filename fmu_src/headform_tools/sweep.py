@@ -393,8 +393,8 @@ def tables_markdown(data: SweepData) -> str:
         "accelerometer record (the FMU's raw channels, filtered after the run). MADYMO: the "
         "seed's Tables 6-9 (HIC with a 36 ms window). Changes in % are from each table's "
         "nominal row (Tables 6/7: S.No. 3; Tables 8/9: S.No. 1). The absolute levels differ "
-        "(this model is calibrated on the 376 mm laboratory drop, 255 g; the seed's MADYMO "
-        "model gives 232 g for it), so compare the changes.",
+        "(this model's skin is identified on the seed's four laboratory drops, 255 g at "
+        "376 mm; the seed's MADYMO model gives 232 g for that drop), so compare the changes.",
         "",
     ]
     for table in (6, 7, 8, 9):
