@@ -6,11 +6,11 @@ FMU's parameters, steps it on the solver's own time grid (one communication step
 ``solver_time_step_s`` per solver sample) and returns the raw record: time, the three
 accelerometer channels, the contact force.
 
-The FMU's own ``peak_g``/``hic15``/``hic36`` outputs are running values of the *unfiltered*
-signal (see its modelDescription.xml); the seed's and the direct solver's numbers are CFC 1000
-values, so the batch engine scores the recorded channels after the run
-(:func:`headform.metrics.impact_metrics`). Recording every solver sample makes that identical
-to :func:`headform.solver.simulate_drop`.
+The FMU's own ``peak_g``/``hic15``/``hic36`` outputs are CFC 1000 values, final only 1 ms
+after the contact (``metrics_final``, see its modelDescription.xml); the batch engine records
+the raw channels and scores them itself after the run (:func:`headform.metrics.impact_metrics`),
+so that every run of a batch is scored the same way whatever its stop time. Recording every
+solver sample makes that identical to :func:`headform.solver.simulate_drop`.
 
 The run ends like ``simulate_drop``: ``stop_after_separation_s`` after the skin has left the
 plate (checked every ``SEPARATION_CHECK_S`` of samples) or at ``duration_s``.
