@@ -156,6 +156,11 @@ def test_loop_on_seed_table5_finds_what_overpredicts_the_high_drops(tmp_path) ->
     assert best["error_after"]["hic36_pct"] < 0.7 * r["error_before"]["hic36_pct"]
     assert best["error_after"]["peak_pct"] < 0.8 * r["error_before"]["peak_pct"]
     assert r["statistics"]["dispersion"] > 1.0  # what is left exceeds the stated repeatability
+    # stated before any claim: on the rigid plate the base model over-predicts the fast
+    # (hand-release) drops, a speed dependence no effect common to all four drops removes
+    mismatch = r["base_mismatch"]["adult"]
+    assert mismatch["n_tests"] == 4 and mismatch["peak_trend_pct_per_m_per_s"] > 5.0
+    assert "speed dependence" in mismatch["finding"]
 
 
 def test_scalar_reader_names_file_and_line(tmp_path: Path) -> None:

@@ -84,6 +84,7 @@ from headform.measured import (
     record_noise_floor,
 )
 from headform.metrics import hic
+from headform.mismatch import base_mismatch
 from headform.params import (
     G_UNIT_M_PER_S2,
     GRAVITY_M_PER_S2,
@@ -1158,6 +1159,7 @@ def run_loop(
         per_test.append(entry)
     report = {
         "model_version": MODEL_VERSION,
+        "base_mismatch": base_mismatch(per_test),
         "effect": chosen.name if chosen else None,
         "effect_at_bound": at_bound(chosen) if chosen else [],
         "decision": decision,

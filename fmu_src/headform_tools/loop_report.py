@@ -204,6 +204,8 @@ def markdown(result: LoopResult) -> str:
     lines.append(f"Data: {data['kind']}, {data['n_tests']} tests.")
     if data["kind"] == "scalar":
         lines += ["", "Sources:", ""] + [f"- {s}" for s in data["sources"]]
+    lines += ["", "The base model against the data (before any effect):", ""]
+    lines += [f"- {m['finding']}." for m in r["base_mismatch"].values()]
     lines.append("")
     if r["decision"] == "effect":
         found = _params(r["effects_ranked"][0]["parameters"])
