@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from headform.params import DropConditions, HeadformParams, preset
-from headform.seed_data import lab_drops, requirements
+from headform.seed_data import LabDrop, lab_drops, requirements
 from headform.solver import DropResult, simulate_drop
 
 CERTIFICATION_DROP_HEIGHT_M = 0.376
@@ -56,6 +56,8 @@ class ValidationRow:
     madymo_peak_g: float
     madymo_hic: float
     result: DropResult
+    setup: str
+    """The drop's set-up (``LabDrop.setup``): string_rig or hand_release_ground_plate."""
 
     @staticmethod
     def _error_pct(model: float, lab: float) -> float:
@@ -86,22 +88,35 @@ def validation(
     ``setups`` (set-up name -> parameter changes, e.g. the stored calibration's
     ``setup_effects``) applied to the drops of each set-up."""
     p = params or preset("adult")
-    setups = setups or {}
-    rows = []
-    for drop in lab_drops():
-        q = p.with_(**setups[drop.setup]) if drop.setup in setups else p
-        result = simulate_drop(q, DropConditions(drop_height_m=drop.drop_height_m))
-        rows.append(
-            ValidationRow(
-                drop.drop_height_m,
-                drop.lab_peak_g,
-                drop.lab_hic,
-                drop.madymo_peak_g,
-                drop.madymo_hic,
-                result,
-            )  # fmt: skip
-        )
-    return rows
+    rows = [_validation_row(drop, p) for drop in lab_drops()]
+    return with_setup_effects(rows, p, setups or {})
+
+
+def with_setup_effects(
+    rows: list[ValidationRow], params: HeadformParams, setups: dict[str, dict[str, float]]
+) -> list[ValidationRow]:
+    """``rows`` (of :func:`validation` with ``params``) with the drops of each set-up in
+    ``setups`` run again with its parameter changes; the other rows as they are."""
+    drops = {d.drop_height_m: d for d in lab_drops()}
+    return [
+        _validation_row(drops[r.drop_height_m], params.with_(**setups[r.setup]))
+        if r.setup in setups
+        else r
+        for r in rows
+    ]
+
+
+def _validation_row(drop: LabDrop, params: HeadformParams) -> ValidationRow:
+    result = simulate_drop(params, DropConditions(drop_height_m=drop.drop_height_m))
+    return ValidationRow(
+        drop.drop_height_m,
+        drop.lab_peak_g,
+        drop.lab_hic,
+        drop.madymo_peak_g,
+        drop.madymo_hic,
+        result,
+        drop.setup,
+    )  # fmt: skip
 
 
 def meets_validation_bounds(rows: list[ValidationRow]) -> bool:

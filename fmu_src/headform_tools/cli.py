@@ -10,7 +10,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from headform.params import MODEL_VERSION, DropConditions, InvalidParameterError, preset
-from headform.protocols import GTR9_IMPACT_ANGLE_DEG, certification, validation
+from headform.protocols import (
+    GTR9_IMPACT_ANGLE_DEG,
+    certification,
+    validation,
+    with_setup_effects,
+)
 from headform.solver import DropResult, SimulationError, simulate_drop
 
 
@@ -113,22 +118,19 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if args.cross_validate:
         return cmd_cross_validate(args)
     from headform.calibration import stored_calibration
-    from headform.seed_data import lab_drops
 
-    lab_setups = {d.drop_height_m: d.setup for d in lab_drops()}
     rows = validation()
-    with_setup = validation(setups=stored_calibration()["setup_effects"])
+    with_setup = with_setup_effects(rows, preset("adult"), stored_calibration()["setup_effects"])
     print(
         f"{'drop mm':>7} | {'lab g':>6} {'model g':>8} {'err %':>6} {'MADYMO %':>8} | "
         f"{'lab HIC':>7} {'model':>6} {'err %':>6} {'MADYMO %':>8} | with its set-up effect"
     )
     out = []
     for r, s in zip(rows, with_setup, strict=True):
-        setup = lab_setups[r.drop_height_m]
-        changed = (s.result.peak_g, s.result.hic36) != (r.result.peak_g, r.result.hic36)
+        setup = r.setup
         extra = (
             f"{s.result.peak_g:.1f} g {s.peak_error_pct:+.1f} %, {s.result.hic36:.0f} "
-            f"{s.hic_error_pct:+.1f} % ({setup})" if changed else ""
+            f"{s.hic_error_pct:+.1f} % ({setup})" if s is not r else ""
         )  # fmt: skip
         print(
             f"{r.drop_height_m * 1e3:7.0f} | {r.lab_peak_g:6.0f} {r.result.peak_g:8.1f} "
