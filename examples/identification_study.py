@@ -15,7 +15,15 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.identification import DEFAULT_LAW, GROUND_PLATE, protocol
+from headform.identification import (
+    DEFAULT_LAW,
+    GROUND_PLATE,
+    HIC_BOUND_PCT,
+    PEAK_BOUND_PCT,
+    label,
+    meets_bounds,
+    protocol,
+)
 from headform.seed_data import lab_drops
 from headform_tools.studies import write_study
 
@@ -28,30 +36,11 @@ CANDIDATES: tuple[tuple[str, bool], ...] = (
     ("compressible_mooney_rivlin_prony", True),
 )
 """(skin law, with the ground-plate set-up effect on the hand-release drops) of every candidate."""
-PEAK_BOUND_PCT = 5.0
-HIC_BOUND_PCT = 10.0
-"""Issue 10's bounds on every cross-validated fold and on the 376-only prediction of 500 mm."""
 
 
 def _run(candidate: tuple[str, bool], overrides: dict[str, object]) -> dict[str, object]:
     name, with_setup = candidate
     return protocol(name, GROUND_PLATE if with_setup else None, **overrides)
-
-
-def meets_bounds(result: dict[str, object]) -> bool:
-    """Every fold within the bounds, and the 376-only calibration's 500 mm prediction too."""
-    rows = list(result["folds"]) + [
-        d for d in result["certification_only"]["drops"] if abs(d["drop_height_m"] - 0.5) < 1e-9
-    ]
-    return all(
-        abs(r["peak_error_pct"]) <= PEAK_BOUND_PCT and abs(r["hic36_error_pct"]) <= HIC_BOUND_PCT
-        for r in rows
-    )
-
-
-def label(result: dict[str, object]) -> str:
-    """The candidate's name: law + set-up effect."""
-    return result["law"] + (f" + {result['setup_effect']}" if result["setup_effect"] else "")
 
 
 def markdown(study: dict[str, object]) -> str:

@@ -23,14 +23,12 @@ import sys
 import tempfile
 from pathlib import Path
 
-from headform.identification import GROUND_PLATE, LAWS
+from headform.identification import GROUND_PLATE, LAWS, label, meets_bounds
 from headform.params import DropConditions, preset
 from headform.solver import SimulationError, simulate_drop
 from headform_tools.studies import write_study
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from identification_study import label, meets_bounds  # noqa: E402
 
 DEFAULT_OUT = REPO / "docs" / "model_form_spread"
 DEFAULT_STUDY = REPO / "docs" / "identification" / "study.json"

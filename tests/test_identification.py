@@ -139,3 +139,18 @@ def test_cross_validate_command_writes_the_folds(tmp_path, monkeypatch) -> None:
     assert result["law"] == "mooney_rivlin_prony" and len(result["folds"]) == 4
     assert set(result["folds"][0]) >= {"left_out_height_m", "peak_g", "hic36", "lab_peak_g",
                                        "lab_hic36", "fitted"}  # fmt: skip
+
+
+def test_meets_bounds_reads_every_fold_and_the_376_only_500_mm_prediction() -> None:
+    cal = stored_calibration()  # a protocol result of the default law
+    assert ident.meets_bounds(cal)
+    worse = json.loads(json.dumps(cal))
+    worse["folds"][0]["hic36_error_pct"] = -10.5
+    assert not ident.meets_bounds(worse)
+    worse = json.loads(json.dumps(cal))
+    next(d for d in worse["certification_only"]["drops"] if d["drop_height_m"] == 0.5)[
+        "peak_error_pct"
+    ] = 5.1
+    assert not ident.meets_bounds(worse)
+    assert ident.label(cal) == "mooney_rivlin_power_law_flow + ground_plate_support"
+

@@ -308,8 +308,8 @@ def certification_only(
     the other drops predicted on the rigid plate."""
     skin = law(name)
     drops = lab_drops()
-    keep = {k: v for k, v in fixed.items() if k not in (G1.name, TAU.name)}
-    keep = {k: v for k, v in keep.items() if k in {c.name for c in skin.constants}}
+    others = {c.name for c in skin.constants} - {G1.name, TAU.name}
+    keep = {k: v for k, v in fixed.items() if k in others}
     cert = [d for d in drops if abs(d.drop_height_m - 0.376) < 1e-9]
     f = fit(skin, cert, None, keep, **overrides)
     rows = [
@@ -346,3 +346,26 @@ def protocol(
         "jackknife_standard_error": jackknife_standard_errors(cv["folds"]),
         "certification_only": certification_only(name, fold_500["fitted"], **overrides),
     }
+
+
+PEAK_BOUND_PCT = 5.0
+HIC_BOUND_PCT = 10.0
+"""Issue 10's bounds on every cross-validated fold and on the 376-only prediction of 500 mm."""
+
+
+def meets_bounds(result: dict[str, object]) -> bool:
+    """Whether a :func:`protocol` result has every fold, and the 376-only calibration's 500 mm
+    prediction, within PEAK_BOUND_PCT and HIC_BOUND_PCT."""
+    rows = list(result["folds"]) + [
+        d for d in result["certification_only"]["drops"] if abs(d["drop_height_m"] - 0.5) < 1e-9
+    ]
+    return all(
+        abs(r["peak_error_pct"]) <= PEAK_BOUND_PCT and abs(r["hic36_error_pct"]) <= HIC_BOUND_PCT
+        for r in rows
+    )
+
+
+def label(result: dict[str, object]) -> str:
+    """A candidate's name: law + set-up effect."""
+    return result["law"] + (f" + {result['setup_effect']}" if result["setup_effect"] else "")
+
