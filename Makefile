@@ -64,6 +64,7 @@ plots: $(STAMP)
 	$(BIN)/python examples/model_form_spread.py docs/model_form_spread
 	$(BIN)/python examples/flow_exponent_study.py docs/flow_exponent
 	$(BIN)/python examples/mesh_refinement_study.py docs/mesh_refinement
+	$(BIN)/python examples/mesh_convergence_study.py docs/mesh_convergence
 	$(BIN)/python examples/lab_response_analysis.py docs/lab_response
 	$(BIN)/python examples/support_hypothesis.py docs/support_hypothesis
 

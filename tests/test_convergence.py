@@ -3,16 +3,21 @@
 
 Contact: the rigid wall has no parameter to converge (tests/test_contact.py shows the penalty
 tending to it). Time step: halving it moves peak and HIC36 by at most 0.03 % at every height from
-200 to 950 mm, at the GTR 9 angles and at 11.1 m/s (measured). Mesh, against the 20 x 4 mesh
-(4800 hexes), peak / HIC36 %: 200 mm -0.7 / +1.7, 300 +0.1 / +3.8, 376 +1.8 / +4.2, 500
-+1.0 / -0.2, 700 -2.2 / -0.8, 880 -0.7 / -0.5, 950 -0.5 / -0.5, adult at 25 deg -1.4 / +0.2,
-child at 40 deg -0.3 / +0.9, child 376 mm -0.5 / +2.7. The 20 x 4 mesh itself is not closer than
-about 3 % to the 30 x 6 one at 300-376 mm (the contact patch is resolved by rings of nodes: the
-error changes sign with the patch size), where the default is within 1.6 % of 30 x 6. The
-seed's 600-element mesh is -21 % at 200 mm, +10 % at 500 mm (a ring of nodes enters the patch).
-At 376 mm the default is within 0.3 % (peak) and 0.6 % (HIC36) of the 30 x 6 mesh.
-At 11.1 m/s onto the rigid plate the skin is crushed: the default and the seed mesh run
-(2460 / 2420 g), the 20 x 4 mesh inverts an element, so there is no mesh study at that speed.
+200 to 950 mm, at the GTR 9 angles and at 11.1 m/s (measured).
+
+Mesh (examples/mesh_convergence_study.py, docs/mesh_convergence/): the peak does not converge
+monotonically under in-plane refinement; it swings by up to +-5 % from one division count to the
+next (and with a tilt of a few degrees, which moves the patch over the nodes) until the contact
+patch spans about eight rings of nodes. The 4-layer meshes of 28 and 32 divisions are within
+2.2 % of 40 x 4 (19,200 hexes) at every drop, and 28 x 4 (``mesh="converged"``) is the
+reference here. Mesh level 2 (20 x 4), the older studies' reference, is itself -4.7 % at 500 mm.
+The default 14 x 2 against 40 x 4, peak / HIC36 %: 200 mm +5.8 / +1.6, 300 -1.6 / +1.6, 376
+-0.8 / +0.2, 500 -2.5 / -3.5, 700 -5.5 / -2.9, 880 -0.8 / -0.4, 950 +0.2 / -0.2, adult at 25 deg
+-2.1 / -1.0, child -0.4 / +1.1, child at 40 deg +0.3 / -3.2: within 3.5 % from 300 to 950 mm
+except 700 mm, where the vertical drop is an outlier of the default mesh's alignment scatter (at
+2-10 deg it gives 387-388 g, 2 % below the reference).
+At 11.1 m/s onto the rigid plate the skin is crushed (about 2200 g): 14 x 2 2157, 20 x 2 2219,
+40 x 4 2198 g; the 4-layer meshes from 14 to 28 divisions invert an element there.
 """
 
 from __future__ import annotations
@@ -79,26 +84,43 @@ def test_time_step_convergence_at_speed(conditions: DropConditions) -> None:
 
 
 @pytest.mark.parametrize(
-    ("name", "conditions"),
+    ("name", "conditions", "peak_bound", "hic_bound"),
     [
-        ("adult", CERTIFICATION),
-        ("child", CERTIFICATION),
-        ("adult", DropConditions(drop_height_m=0.5)),
-        ("adult", DropConditions(drop_height_m=0.95)),
-        ("adult", DropConditions(drop_height_m=0.376, impact_angle_deg=25.0)),
+        ("adult", CERTIFICATION, 0.03, 0.04),
+        ("child", CERTIFICATION, 0.03, 0.04),
+        ("adult", DropConditions(drop_height_m=0.5), 0.03, 0.04),
+        ("adult", DropConditions(drop_height_m=0.95), 0.03, 0.04),
+        ("adult", DropConditions(drop_height_m=0.376, impact_angle_deg=25.0), 0.03, 0.04),
+        ("adult", DropConditions(drop_height_m=0.2), 0.065, 0.045),
+        ("adult", DropConditions(drop_height_m=0.7), 0.065, 0.045),
     ],
-    ids=["adult376", "child376", "adult500", "adult950", "adult25deg"],
+    ids=["adult376", "child376", "adult500", "adult950", "adult25deg", "adult200", "adult700"],
 )
-def test_default_mesh_against_the_reference_mesh(name: str, conditions: DropConditions) -> None:
-    """The default mesh (14 x 2) against the 20 x 4 reference, measured peak / HIC36 with model
-    version 3's skin: adult 376 mm -1.0 / +3.8 %, child -2.9 / -0.1 %, 500 mm +2.3 / +1.0 %,
-    950 mm -0.9 / -0.3 %, 25 deg -1.9 / -0.6 % (version 2's: +1.8 / +4.2, -0.5 / +2.7, +1.0 /
-    -0.2, -0.5 / -0.5, -1.4 / +0.2 %)."""
+def test_default_mesh_against_the_converged_mesh(
+    name: str, conditions: DropConditions, peak_bound: float, hic_bound: float
+) -> None:
+    """The default mesh (14 x 2) against the converged one (28 x 4), peak / HIC36 % derived from
+    the study's figures against 40 x 4: adult 376 mm -0.1 / +0.9, child +1.2 / +2.0, 500 mm
+    -2.5 / -3.4, 950 mm +1.1 / +1.7, 25 deg -1.9 / -0.4; the drops it misses: 200 mm +5.4 /
+    +3.8, 700 mm -6.1 / -3.0 (the issue asks 2 % at every height; only meshes of 28 divisions
+    and more, about 15 times the cost, meet it)."""
     default = cached_drop(preset(name), conditions)
-    fine = cached_drop(preset(name, mesh="fine"), conditions)
-    assert (default.n_elements, fine.n_elements) == (1176, 4800)
-    assert abs(default.peak_g / fine.peak_g - 1.0) < 0.035
-    assert abs(default.hic36 / fine.hic36 - 1.0) < 0.05
+    converged = cached_drop(preset(name, mesh="converged"), conditions)
+    assert (default.n_elements, converged.n_elements) == (1176, 9408)
+    assert abs(default.peak_g / converged.peak_g - 1.0) < peak_bound
+    assert abs(default.hic36 / converged.hic36 - 1.0) < hic_bound
+
+
+def test_the_converged_mesh_is_converged() -> None:
+    """28 x 4 against 40 x 4 at 500 mm, the drop where mesh level 2 (20 x 4) is furthest off
+    (-4.7 %): measured -0.0 % peak / -0.1 % HIC36."""
+    converged = cached_drop(preset("adult", mesh="converged"), DropConditions(drop_height_m=0.5))
+    finest = cached_drop(
+        preset("adult", mesh_divisions=40, mesh_layers=4), DropConditions(drop_height_m=0.5)
+    )
+    assert finest.n_elements == 19200
+    assert abs(converged.peak_g / finest.peak_g - 1.0) < 0.01
+    assert abs(converged.hic36 / finest.hic36 - 1.0) < 0.01
 
 
 def test_mesh_converges_from_level_2() -> None:

@@ -300,10 +300,14 @@ MESHES: dict[str, dict[str, int]] = {
     "default": {"mesh_level": 1, "mesh_divisions": 14, "mesh_layers": 0},
     "seed": {"mesh_level": 1, "mesh_divisions": 0, "mesh_layers": 0},
     "fine": {"mesh_level": 2, "mesh_divisions": 0, "mesh_layers": 0},
+    "converged": {"mesh_level": 1, "mesh_divisions": 28, "mesh_layers": 4},
 }
 """Named skin meshes: the default (14 x 2, 1176 elements), the seed paper's 600 elements (10
 divisions x 2 layers, 12 mm faces: for reproducing the paper; its contact is resolved by two or
-three rings of nodes) and the 4800-element reference of the convergence studies (20 x 4)."""
+three rings of nodes), mesh level 2 (20 x 4, 4800 elements: the older studies' reference, itself
+up to 4.7 % from a converged mesh at 500 mm) and the converged mesh (28 x 4, 9408 elements: within
+2.1 % of 40 x 4 at every drop of ``examples/mesh_convergence_study.py``, about 15 times the
+default's cost)."""
 
 
 def preset(name: str, mesh: str = "default", **overrides: object) -> HeadformParams:
