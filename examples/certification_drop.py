@@ -30,8 +30,8 @@ from fmpy import simulate_fmu
 from cosim_tools.fmu_builds import ensure_headform_fmu
 from headform import integrator as itg
 from headform.params import DropConditions, preset
-from headform.seed_data import requirements
 from headform.solver import simulate_drop
+from headform_lab.seed_data import requirements
 
 HEADFORMS = {"adult": 1, "child": 2}
 COMMUNICATION_STEP_S = 5e-6

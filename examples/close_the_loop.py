@@ -12,8 +12,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from headform.loop import LoopConfig
-from headform.synthetic import write_synthetic_dataset
+from headform_lab.loop import LoopConfig
+from headform_lab.synthetic import write_synthetic_dataset
 from headform_tools.loop_report import run_and_report
 
 TABLE5 = Path(__file__).resolve().parent / "data" / "seed_table5"

@@ -11,7 +11,7 @@ absorbed); its findings are about that model, not about the default one.
 1. For each series (stress exponent m of the branch's power-law dashpot, ``skin_flow_exponent``,
    1 being the linear Prony branch of the default model; mesh level; bulk modulus) the two
    constants of the branch (G1, tau0) are fitted on the 376 mm adult laboratory drop alone,
-   as ``python -m headform.calibration`` does for the default, and the 500, 880 and 950 mm drops
+   as ``python -m headform_lab.calibration`` does for the default, and the 500, 880 and 950 mm drops
    are predicted and compared with the seed's Table 5. Series on the seed's mesh also report
    its error at 376 mm against the 4800-element mesh with the same constants.
 2. The default model's peak at six drop heights on mesh levels 1 (the seed's 600 elements) and
@@ -26,9 +26,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.calibration import calibrated_validation
 from headform.params import MODEL_V1_NUMERICS, DropConditions, preset
 from headform.solver import simulate_drop
+from headform_lab.calibration import calibrated_validation
 from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "flow_exponent"

@@ -1,12 +1,12 @@
 """Which skin law the laboratory drops ask for: the identification protocol on every candidate.
 
 ``python examples/identification_study.py [OUT_DIR]`` (about 20 minutes of CPU, on two
-processes) runs :func:`headform.identification.protocol` on every candidate (skin law, set-up
+processes) runs :func:`headform_lab.identification.protocol` on every candidate (skin law, set-up
 effect) of :data:`CANDIDATES` and writes ``study.json``, ``study.md`` (a table beside the seed's
 laboratory and MADYMO columns) and ``errors.png`` to ``OUT_DIR`` (default
 ``docs/identification``; ``make plots`` regenerates it). The default model's constants
 (``headform/data/calibration.json``) are the full fit of the best candidate, written by
-``python -m headform.calibration``.
+``python -m headform_lab.calibration``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.identification import (
+from headform_lab.identification import (
     DEFAULT_LAW,
     GROUND_PLATE,
     HIC_BOUND_PCT,
@@ -24,7 +24,7 @@ from headform.identification import (
     meets_bounds,
     protocol,
 )
-from headform.seed_data import lab_drops
+from headform_lab.seed_data import lab_drops
 from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "identification"

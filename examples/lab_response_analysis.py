@@ -35,7 +35,7 @@ from scipy.optimize import least_squares
 
 from headform.metrics import impact_metrics
 from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2
-from headform.seed_data import lab_drops
+from headform_lab.seed_data import lab_drops
 from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "lab_response"

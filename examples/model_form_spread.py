@@ -23,9 +23,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from headform.identification import GROUND_PLATE, LAWS, label, meets_bounds
 from headform.params import DropConditions, preset
 from headform.solver import SimulationError, simulate_drop
+from headform_lab.identification import GROUND_PLATE, LAWS, label, meets_bounds
 from headform_tools.studies import write_study
 
 REPO = Path(__file__).resolve().parent.parent

@@ -30,9 +30,9 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.calibration import calibrated_validation
 from headform.params import MODEL_V1_NUMERICS, preset
-from headform.protocols import certification
+from headform_lab.calibration import calibrated_validation
+from headform_lab.protocols import certification
 from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "support_hypothesis"

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from headform.calibration import certification_targets, stored_calibration
 from headform.params import MODEL_VERSION, HeadformParams, preset
-from headform.protocols import certification
+from headform_lab.calibration import certification_targets, stored_calibration
+from headform_lab.protocols import certification
 
 
 def test_defaults_are_the_stored_calibration():

@@ -8,9 +8,9 @@ import math
 
 import pytest
 
-from headform.calibration import stored_calibration
 from headform.params import MODEL_VERSION, DropConditions, preset
 from headform.solver import simulate_drop
+from headform_lab.calibration import stored_calibration
 from headform_tools.cli import main
 
 

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from headform.effects import (
+from headform.filters import cfc_filter
+from headform.params import DropConditions, InvalidParameterError, preset
+from headform_lab.effects import (
     EFFECT_NAMES,
     EFFECTS,
     ChainSettings,
@@ -24,8 +26,6 @@ from headform.effects import (
     sampled_trace,
     support_stiffness_n_per_m,
 )
-from headform.filters import cfc_filter
-from headform.params import DropConditions, InvalidParameterError, preset
 
 ISSUE_NAMES = (
     "skin_viscoelasticity", "skin_stiffness_shift", "support_compliance", "friction",

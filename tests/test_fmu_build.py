@@ -118,9 +118,8 @@ def test_only_the_modules_the_fmu_runs_are_bundled(headform_fmu: Path) -> None: 
     assert read_model_description(str(headform_fmu)).guid == str(guid)
     solver = {f.name for f in files if f.parts[0] == "headform"}
     assert {"solver.py", "integrator.py", "element.py", "contact.py", "params.py"} <= solver
-    lab = {"loop.py", "effects.py", "measured.py", "iso_mme.py", "rating.py", "synthetic.py",
-           "calibration.py", "protocols.py", "seed_data.py"}  # fmt: skip
-    assert not lab & solver and "data" not in {f.parts[1] for f in files}
+    assert "headform_lab" not in {f.parts[0] for f in files}
+    assert "data" not in {f.parts[1] for f in files}
     assert {f.name for f in files if f.parts[0] == "headform_fmu"} == {
         p.name for p in (REPO / "fmu_src" / "headform_fmu").glob("*.py")
     }
@@ -185,7 +184,7 @@ def test_rewrite_refuses_a_bare_package_import() -> None:
 
 
 def _source_tree(root: Path) -> Path:
-    for name in ("headform", "headform_fmu"):
+    for name in ("headform", "headform_fmu", "headform_lab"):
         shutil.copytree(
             REPO / "fmu_src" / name, root / name, ignore=shutil.ignore_patterns("__pycache__")
         )
@@ -197,9 +196,9 @@ def test_digest_follows_only_the_bundled_model(tmp_path: Path) -> None:
     first = build_fmu.source_digest(source, build_fmu.model_files(source))
     (source / "headform" / "__pycache__").mkdir(exist_ok=True)
     (source / "headform" / "__pycache__" / "x.nbi").write_bytes(b"cache")
-    with open(source / "headform" / "loop.py", "a") as f:
+    with open(source / "headform_lab" / "measured.py", "a") as f:
         f.write("\n# changed\n")
-    with open(source / "headform" / "data" / "table5_lab_drops.csv", "a") as f:
+    with open(source / "headform_lab" / "data" / "table5_lab_drops.csv", "a") as f:
         f.write("\n")
     assert build_fmu.source_digest(source, build_fmu.model_files(source)) == first
     with open(source / "headform_fmu" / "interface.py", "a") as f:
@@ -208,10 +207,10 @@ def test_digest_follows_only_the_bundled_model(tmp_path: Path) -> None:
 
 
 def test_a_lab_edit_stages_the_same_build(tmp_path: Path) -> None:
-    """Two stagings of trees that differ in loop.py: same digest (so GUID), same files."""
+    """Two stagings of trees that differ in measured.py: same digest (so GUID), same files."""
     source = _source_tree(tmp_path / "src")
     digest, _, project_files = build_fmu.stage(tmp_path / "a", source)
-    with open(source / "headform" / "loop.py", "a") as f:
+    with open(source / "headform_lab" / "measured.py", "a") as f:
         f.write("\n# changed\n")
     again, _, _ = build_fmu.stage(tmp_path / "b", source)
     assert again == digest
@@ -221,7 +220,7 @@ def test_a_lab_edit_stages_the_same_build(tmp_path: Path) -> None:
     assert all((tmp_path / "a" / p).read_bytes() == (tmp_path / "b" / p).read_bytes()
                for p in staged)  # fmt: skip
     assert {p.name for p in project_files} >= {f"headform_{digest}", f"headform_fmu_{digest}"}
-    assert not (tmp_path / "a" / f"headform_{digest}" / "loop.py").exists()
+    assert not any(p.parts[0].startswith("headform_lab") for p in staged)
 
 
 DROP = """

@@ -1,4 +1,4 @@
-"""The identification protocol of the skin law (headform.identification)."""
+"""The identification protocol of the skin law (headform_lab.identification)."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import math
 
 import pytest
 
-from headform import identification as ident
-from headform.calibration import stored_calibration
 from headform.params import InvalidParameterError
-from headform.seed_data import lab_drops
+from headform_lab import identification as ident
+from headform_lab.calibration import stored_calibration
+from headform_lab.seed_data import lab_drops
 
 SEED_MESH = {"mesh_divisions": 0}
 """The seed's 600-element mesh: half the cost of the default one, enough to test the fits."""

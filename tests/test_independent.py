@@ -11,8 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from headform.effects import EFFECTS, effect
-from headform.independent import (
+from headform.metrics import impact_metrics
+from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2, DropConditions, InvalidParameterError
+from headform_lab.effects import EFFECTS, effect
+from headform_lab.independent import (
     INDEPENDENT_EFFECTS,
     OUTPUT_STEP_S,
     SphereModel,
@@ -21,11 +23,9 @@ from headform.independent import (
     sphere_from_params,
     write_independent_dataset,
 )
-from headform.loop import LoopConfig, run_loop
-from headform.measured import TestConditions, read_dataset
-from headform.metrics import impact_metrics
-from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2, DropConditions, InvalidParameterError
-from headform.synthetic import SyntheticTest
+from headform_lab.loop import LoopConfig, run_loop
+from headform_lab.measured import TestConditions, read_dataset
+from headform_lab.synthetic import SyntheticTest
 
 ADULT = TestConditions("adult", 0.376, 20_000.0, "CFC1000")
 SERIES = (

@@ -16,18 +16,18 @@ import numpy as np
 import pytest
 
 from example_helpers import import_example
-from headform.iso_mme import write_iso_mme
-from headform.loop import (
+from headform.metrics import hic
+from headform_lab.iso_mme import write_iso_mme
+from headform_lab.loop import (
     LoopConfig,
     read_scalar_dataset,
     run_folder,
     run_loop,
 )
-from headform.measured import DataFormatError
-from headform.metrics import hic
-from headform.protocols import validation
-from headform.seed_data import lab_drops
-from headform.synthetic import HIDDEN_EFFECTS, SyntheticTest, synthetic_dataset
+from headform_lab.measured import DataFormatError
+from headform_lab.protocols import validation
+from headform_lab.seed_data import lab_drops
+from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, synthetic_dataset
 from headform_tools.cli import main
 
 CONFIG = LoopConfig(verify_top=2, refine_rounds=2)
@@ -191,7 +191,7 @@ def test_scalar_reader_names_file_and_line(tmp_path: Path) -> None:
 
 
 def test_cli_loop_writes_the_report(tmp_path: Path, capsys) -> None:
-    from headform.synthetic import write_synthetic_dataset
+    from headform_lab.synthetic import write_synthetic_dataset
 
     write_synthetic_dataset(tmp_path / "data", "sensor_offset", seed=13)
     out = tmp_path / "report"

@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headform.iso_mme import write_iso_mme
-from headform.measured import (
+from headform.params import DropConditions, InvalidParameterError, preset
+from headform_lab.iso_mme import write_iso_mme
+from headform_lab.measured import (
     DataFormatError,
     MeasuredTest,
     TestConditions,
@@ -25,7 +26,6 @@ from headform.measured import (
     read_test,
     write_test,
 )
-from headform.params import DropConditions, InvalidParameterError, preset
 
 DATA = Path(__file__).parent / "data"
 FS_HZ = 20_000.0

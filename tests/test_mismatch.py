@@ -1,4 +1,4 @@
-"""The base model's mismatch with a data set, stated before any claim (headform.mismatch)."""
+"""The base model's mismatch with a data set, stated before any claim (headform_lab.mismatch)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from headform.mismatch import base_mismatch
+from headform_lab.mismatch import base_mismatch
 
 
 def _test(headform: str, height_m: float, peak_pct: float, hic36_pct: float | None) -> dict:

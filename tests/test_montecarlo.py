@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fmu_helpers import REPO, fmu_env, headform_fmu
-from headform.seed_data import requirements
+from headform_lab.seed_data import requirements
 from headform_tools import montecarlo as mc
 
 __all__ = ["fmu_env", "headform_fmu"]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from headform.params import InvalidParameterError
-from headform.rating import (
+from headform_lab.rating import (
     Iso18571Params,
     _dtw_path,
     corridor_score,

@@ -4,7 +4,8 @@ unfiltered or already CFC-filtered (declared or detected), two, three or four co
 The records come from the synthetic generator (the model's drop through the laboratory chain,
 white noise of 1 g per axis at the sampler). After the declared filter, or the loop's CFC 1000
 when the record is unfiltered, the noise per axis is ``1 g x sqrt(rho)`` with ``rho`` the
-white-noise bandwidth fraction of the filter (:func:`headform.effects.noise_bandwidth_fraction`).
+white-noise bandwidth fraction of the filter
+(:func:`headform_lab.effects.noise_bandwidth_fraction`).
 A standard deviation estimated from N independent Gaussian samples has a relative standard error
 of 1 / sqrt(2 N); the noise floor of a record (three axes, ``n_effective`` independent samples
 each) must match the injected noise within four of those standard errors.
@@ -20,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headform.effects import fast_cfc_filter, noise_bandwidth_fraction
-from headform.iso_mme import read_iso_mme, write_iso_mme
-from headform.loop import LoopConfig, run_folder, run_loop
-from headform.measured import (
+from headform_lab.effects import fast_cfc_filter, noise_bandwidth_fraction
+from headform_lab.iso_mme import read_iso_mme, write_iso_mme
+from headform_lab.loop import LoopConfig, run_folder, run_loop
+from headform_lab.measured import (
     DataFormatError,
     MeasuredTest,
     contact_onset_s,
@@ -32,7 +33,7 @@ from headform.measured import (
     read_test,
     write_test,
 )
-from headform.synthetic import SyntheticTest, synthetic_dataset
+from headform_lab.synthetic import SyntheticTest, synthetic_dataset
 
 NOISE_G = 1.0
 TWO = (SyntheticTest("adult_0376", "adult", 0.376), SyntheticTest("adult_0950", "adult", 0.95))

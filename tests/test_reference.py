@@ -1,4 +1,4 @@
-"""The reference series (headform.reference) on data of the independent generator (a rigid
+"""The reference series (headform_lab.reference) on data of the independent generator (a rigid
 sphere on a Hunt-Crossley contact, not the FE solver): the base model recalibrated on an
 effect-free reference series of the same generator, then the loop on a data set with one hidden
 effect, and on an effect-free control. Expectations the loop does not meet today are strict
@@ -12,10 +12,10 @@ from dataclasses import replace
 
 import pytest
 
-from headform.independent import independent_dataset, write_independent_dataset
-from headform.loop import LoopConfig, run_loop
 from headform.params import InvalidParameterError, preset
-from headform.reference import (
+from headform_lab.independent import independent_dataset, write_independent_dataset
+from headform_lab.loop import LoopConfig, run_loop
+from headform_lab.reference import (
     CALIBRATED,
     FLOW_EXPONENT_BOUNDS,
     RELATIVE_BOUNDS,
@@ -23,7 +23,7 @@ from headform.reference import (
     run_with_reference,
     scalar_summary,
 )
-from headform.synthetic import SyntheticTest
+from headform_lab.synthetic import SyntheticTest
 from headform_tools.cli import main
 
 SERIES = (

@@ -1,4 +1,4 @@
-"""Checks of the seed paper's numbers in headform/data: parsing, internal consistency, physics.
+"""Checks of the seed paper's numbers in headform_lab/data: parsing, internal consistency, physics.
 
 Every check recomputes something from the transcribed numbers that a transcription error
 would break (printed % errors, Table 10 bounds, run-to-table mapping, mass scaling, rigid-body
@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headform import seed_data as sd
 from headform.params import (
     GRAVITY_M_PER_S2,
     HeadformParams,
@@ -22,6 +21,7 @@ from headform.params import (
     check_mooney_rivlin_stable,
     preset,
 )
+from headform_lab import seed_data as sd
 
 HEADFORMS = ("adult", "child")
 

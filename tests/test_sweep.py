@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from fmu_helpers import CACHE_ENV, REPO, fmu_env, headform_fmu
-from headform.seed_data import HEADFORMS, madymo_results, requirements, sensitivity_matrix
+from headform_lab.seed_data import HEADFORMS, madymo_results, requirements, sensitivity_matrix
 from headform_tools.sweep import (
     SWEEP_COLUMNS,
     SweepData,

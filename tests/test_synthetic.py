@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from headform.effects import EFFECTS, effect, noise_bandwidth_fraction
-from headform.measured import contact_onset_s, noise_floor_g, read_dataset
 from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2, InvalidParameterError
-from headform.synthetic import (
+from headform_lab.effects import EFFECTS, effect, noise_bandwidth_fraction
+from headform_lab.measured import contact_onset_s, noise_floor_g, read_dataset
+from headform_lab.synthetic import (
     HIDDEN_EFFECTS,
     STANDARD_TESTS,
     SyntheticTest,

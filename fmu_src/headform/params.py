@@ -20,7 +20,7 @@ MODEL_VERSION = "3"
 calibration and report so that results made with an older default stay traceable: 1 = the
 seed's 600-element mesh with a penalty contact (until 2026-12-16), 2 = the kinematic rigid wall
 on the 14 x 2 mesh, the linear Prony branch calibrated on 376 mm, 3 = the same numerics with the
-power-law branch identified on the four laboratory drops (headform.identification)."""
+power-law branch identified on the four laboratory drops (headform_lab.identification)."""
 MODEL_DESCRIPTION = (
     "kinematic rigid-wall contact, 14 x 2 skin mesh (1176 hexes), step safety 0.75; skin: "
     "Mooney-Rivlin + a power-law viscoelastic branch identified on seed Table 5"
@@ -130,7 +130,7 @@ class HeadformParams:
     skin_bulk_modulus_pa: float = 1.5e8
     skin_density_kg_per_m3: float = 1250.0
     skin_relaxation_modulus_pa: float = 3.867218e7
-    """Identified on the four adult laboratory drops (headform.identification,
+    """Identified on the four adult laboratory drops (headform_lab.identification,
     data/calibration.json, with its jackknife standard error)."""
     skin_relaxation_time_s: float = 3.074682e-4
     """Identified with skin_relaxation_modulus_pa; with skin_flow_exponent > 1 the relaxation time

@@ -10,13 +10,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from headform.params import MODEL_VERSION, DropConditions, InvalidParameterError, preset
-from headform.protocols import (
+from headform.solver import DropResult, SimulationError, simulate_drop
+from headform_lab.protocols import (
     GTR9_IMPACT_ANGLE_DEG,
     certification,
     validation,
     with_setup_effects,
 )
-from headform.solver import DropResult, SimulationError, simulate_drop
 
 
 def _write_json(path: str | None, payload: dict | list[dict]) -> None:
@@ -91,7 +91,7 @@ def cmd_certify(args: argparse.Namespace) -> int:
 
 
 def cmd_cross_validate(args: argparse.Namespace) -> int:
-    from headform.identification import GROUND_PLATE, LAWS, cross_validate
+    from headform_lab.identification import GROUND_PLATE, LAWS, cross_validate
 
     laws = list(LAWS) if args.law == "all" else [args.law]
     setup = None if args.no_setup else GROUND_PLATE
@@ -117,7 +117,7 @@ def cmd_cross_validate(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     if args.cross_validate:
         return cmd_cross_validate(args)
-    from headform.calibration import stored_calibration
+    from headform_lab.calibration import stored_calibration
 
     rows = validation()
     with_setup = with_setup_effects(rows, preset("adult"), stored_calibration()["setup_effects"])
@@ -258,7 +258,7 @@ def _batch_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_loop(args: argparse.Namespace) -> int:
-    from headform.measured import DataFormatError
+    from headform_lab.measured import DataFormatError
     from headform_tools.loop_report import run_and_report
 
     effects = tuple(e.strip() for e in args.effects.split(",")) if args.effects else None
@@ -276,9 +276,9 @@ def cmd_loop(args: argparse.Namespace) -> int:
 
 def _loop_with_reference(args: argparse.Namespace, effects: tuple[str, ...] | None) -> None:
     """``headform loop --reference``: recalibrate the base on the reference folder, then the
-    loop on the data folder relative to it (headform.reference); the report as without."""
-    from headform.loop import LoopConfig
-    from headform.reference import run_folder_with_reference
+    loop on the data folder relative to it (headform_lab.reference); the report as without."""
+    from headform_lab.loop import LoopConfig
+    from headform_lab.reference import run_folder_with_reference
     from headform_tools.loop_report import write_report
 
     config = LoopConfig(refine_rounds=args.refine_rounds, verify_top=args.verify_top)

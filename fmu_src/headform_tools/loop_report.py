@@ -17,8 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from headform.loop import LoopConfig, LoopResult, run_folder, write_report_json  # noqa: E402
 from headform.metrics import hic  # noqa: E402
+from headform_lab.loop import LoopConfig, LoopResult, run_folder, write_report_json  # noqa: E402
 
 FIGURES = ("overlay.png", "residual.png")
 

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from headform.seed_data import HEADFORMS, requirements
+from headform_lab.seed_data import HEADFORMS, requirements
 from headform_tools.batch import BatchReport, RunSpec, read_results, run_batch
 from headform_tools.sweep import INPUT_COLUMNS, fmu_parameters
 

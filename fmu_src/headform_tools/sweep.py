@@ -16,7 +16,7 @@ tolerances) with the batch engine and writes into the output folder:
 - ``sensitivity_bars.png`` (percentage change per parameter step, both models and headforms)
   and ``sensitivity_runs.png`` (peak and HIC of every run against the corridor).
 
-The seed's numbers come from :mod:`headform.seed_data` (transcribed Tables 3, 4, 6-10).
+The seed's numbers come from :mod:`headform_lab.seed_data` (transcribed Tables 3, 4, 6-10).
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from headform.params import HeadformParams
-from headform.seed_data import (
+from headform_fmu.interface import HEADFORM_CODES
+from headform_lab.seed_data import (
     HEADFORMS,
     MadymoResult,
     madymo_results,
@@ -34,7 +35,6 @@ from headform.seed_data import (
     sensitivity_matrix,
     summary_bounds,
 )
-from headform_fmu.interface import HEADFORM_CODES
 from headform_tools.batch import METRIC_COLUMNS, BatchReport, RunSpec, read_results, run_batch
 
 MATRICES = ("seed",)

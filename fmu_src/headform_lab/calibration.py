@@ -1,6 +1,6 @@
 """The default model's calibration, and the 376-mm-only fit the studies use.
 
-The stored calibration (``python -m headform.calibration`` repeats it; the result is
+The stored calibration (``python -m headform_lab.calibration`` repeats it; the result is
 ``headform/data/calibration.json``, copied into the defaults of :class:`HeadformParams`):
 
 1. Everything the seed gives stays as given: mass 4.5 kg, 165 mm, Mooney-Rivlin A = C10 = 6e4 Pa
@@ -9,11 +9,11 @@ The stored calibration (``python -m headform.calibration`` repeats it; the resul
    (Poisson ratio 0.496, nearly incompressible rubber; the response saturates above ~1e8 Pa),
    density 1250 kg/m^3 (flexible PVC), hourglass coefficient 0.015.
 3. The skin law is the candidate the identification protocol found best
-   (:mod:`headform.identification`, ``examples/identification_study.py``): one viscoelastic branch
-   with a power-law dashpot. Its three constants (relaxation modulus G1, relaxation time tau0 at
-   1 MPa overstress, stress exponent m) are fitted on all four laboratory drops of seed Table 5,
-   with the hand-release drops' ground-plate support (two constants) as a set-up effect of
-   those two drops only; the leave-one-height-out folds and the jackknife standard errors of the
+   (:mod:`headform_lab.identification`, ``examples/identification_study.py``): one viscoelastic
+   branch with a power-law dashpot. Its three constants (relaxation modulus G1, relaxation time
+   tau0 at 1 MPa overstress, stress exponent m) are fitted on all four laboratory drops of seed
+   Table 5, with the hand-release drops' ground-plate support (two constants) as a set-up effect
+   of those two drops only; the leave-one-height-out folds and the jackknife standard errors of the
    constants are stored beside them.
 4. The numerics are converged first and never fitted: the kinematic rigid-wall contact (no
    penalty to tune), the 14 x 2 mesh, the stable step (tests/test_convergence.py).
@@ -32,15 +32,16 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+import headform
 from headform.params import (
     MODEL_DESCRIPTION,
     MODEL_VERSION,
     DropConditions,
     preset,
 )
-from headform.protocols import meets_validation_bounds, validation
-from headform.seed_data import lab_drops
 from headform.solver import simulate_drop
+from headform_lab.protocols import meets_validation_bounds, validation
+from headform_lab.seed_data import lab_drops
 
 CALIBRATION_FILE = "calibration.json"
 
@@ -148,7 +149,7 @@ def stored_calibration() -> dict[str, object]:
 
 def main() -> None:
     """Run the identification protocol on the default law and store its full fit."""
-    from headform.identification import DEFAULT_LAW, GROUND_PLATE, LAWS, protocol
+    from headform_lab.identification import DEFAULT_LAW, GROUND_PLATE, LAWS, protocol
 
     result = protocol(DEFAULT_LAW, GROUND_PLATE)
     full = result["full_fit"]["fitted"]
@@ -158,7 +159,7 @@ def main() -> None:
         "model": MODEL_DESCRIPTION,
         "law": DEFAULT_LAW,
         "method": (
-            "headform.identification.protocol: the law's constants and the ground-plate set-up "
+            "headform_lab.identification.protocol: the law's constants and the ground-plate set-up "
             "effect (hand-release drops only) fitted by least squares on the relative peak and "
             "HIC36 errors of the four drops of seed Table 5 (adult); standard errors by the "
             "jackknife over the leave-one-height-out folds"
@@ -167,7 +168,7 @@ def main() -> None:
         "setup_effects": {GROUND_PLATE.setup: GROUND_PLATE.to_params(full)},
         **{k: v for k, v in result.items() if k not in ("law", "model_version")},
     }
-    out = Path(__file__).with_name("data") / CALIBRATION_FILE
+    out = Path(headform.__file__).with_name("data") / CALIBRATION_FILE
     out.write_text(json.dumps(stored, indent=2) + "\n")
     for row in result["full_fit"]["drops"]:
         print(

@@ -51,13 +51,13 @@ from pathlib import Path
 
 import numpy as np
 
-from headform.measured import (
+from headform.params import GRAVITY_M_PER_S2, InvalidParameterError
+from headform_lab.measured import (
     DataFormatError,
     MeasuredTest,
     TestConditions,
     _sample_rate_problem,
 )
-from headform.params import GRAVITY_M_PER_S2, InvalidParameterError
 
 STANDARD_GRAVITY_M_PER_S2 = 9.80665
 """Unit conversion m/s^2 -> g (ISO 80000-3 standard gravity, as SAE J211 uses)."""

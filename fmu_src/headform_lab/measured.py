@@ -28,7 +28,7 @@ A data set is a folder. Each test ``NAME`` in it is a pair of files:
     report lists them.
 
 A data set folder may also hold ISO-MME tests (one sub-folder per test with its ``.mme`` file,
-see :mod:`headform.iso_mme`) and documentation files (``.md``, ``.txt``). Anything else is an
+see :mod:`headform_lab.iso_mme`) and documentation files (``.md``, ``.txt``). Anything else is an
 error: nothing is silently skipped. Every problem raises :class:`DataFormatError` (a
 ``ValueError``) whose message starts with ``file:line:`` (the line is given whenever the
 problem sits on one line).
@@ -303,7 +303,7 @@ def read_dataset(folder: Path | str) -> list[MeasuredTest]:
             raise DataFormatError(path, None, f"JSON sidecar without its CSV {stem}.csv")
     tests = [read_test(csvs[stem]) for stem in sorted(csvs)]
     if iso_folders:
-        from headform.iso_mme import read_iso_mme
+        from headform_lab.iso_mme import read_iso_mme
 
         tests.extend(read_iso_mme(p) for p in iso_folders)
     if not tests:

@@ -12,14 +12,14 @@ refit the base model's free skin constants, the viscoelastic branch of the skin:
   :data:`FLOW_EXPONENT_BOUNDS`,
 
 by ``scipy.optimize.least_squares`` on the peak and HIC36 of every reference test (the loop's
-scalar residual, :func:`headform.loop.base_fit` on :func:`scalar_summary`: log ratios over 1 %
+scalar residual, :func:`headform_lab.loop.base_fit` on :func:`scalar_summary`: log ratios over 1 %
 and 2 %). The recalibrated constants become the loop's base (``LoopConfig.base_params``) for
 the search of the data set, and the report records the calibration under
 ``reference_calibration``: the constants before and after, which ended at a bound, and the
 loop's errors per reference test before and after.
 
 Why peak and HIC36, not the loop's time-series chi2: on the independent generator's data
-(:mod:`headform.independent`, a pulse longer than the FE model's) a fit of the chi2 trades the
+(:mod:`headform_lab.independent`, a pulse longer than the FE model's) a fit of the chi2 trades the
 peak for the pulse's width (adult 376/500/880 mm + child 376 mm: chi2 -41 %, peak error
 8.6 -> 14.4 %), and the effect-free control then asks for a gain of 1.10 or a drop height
 +60 mm; fitted on peak and HIC36 the control asks for nothing among gain, height and support
@@ -37,8 +37,10 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from headform.effects import effect, fast_cfc_filter
-from headform.loop import (
+from headform.metrics import hic
+from headform.params import RANGES, InvalidParameterError, preset
+from headform_lab.effects import effect, fast_cfc_filter
+from headform_lab.loop import (
     LoopConfig,
     LoopResult,
     ScalarDataset,
@@ -49,9 +51,7 @@ from headform.loop import (
     load_dataset,
     run_loop,
 )
-from headform.measured import MeasuredTest
-from headform.metrics import hic
-from headform.params import RANGES, InvalidParameterError, preset
+from headform_lab.measured import MeasuredTest
 
 CALIBRATED = ("skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent")
 """The base model's free constants, refitted on the reference drops."""
@@ -190,7 +190,7 @@ def run_with_reference(
     config: LoopConfig | None = None,
 ) -> LoopResult:
     """Calibrate the base on ``reference`` (:func:`calibrate_base`), then
-    :func:`headform.loop.run_loop` on ``data`` relative to it; the report gains
+    :func:`headform_lab.loop.run_loop` on ``data`` relative to it; the report gains
     ``reference_calibration``."""
     config = (config or LoopConfig()).validate()
     values, calibration = calibrate_base(reference, config)
@@ -202,7 +202,7 @@ def run_with_reference(
 def run_folder_with_reference(
     folder: Path | str, reference_folder: Path | str, config: LoopConfig | None = None
 ) -> LoopResult:
-    """:func:`run_with_reference` on two data set folders (:func:`headform.loop.load_dataset`);
+    """:func:`run_with_reference` on two data set folders (:func:`headform_lab.loop.load_dataset`);
     the report names the reference folder."""
     result = run_with_reference(load_dataset(folder), load_dataset(reference_folder), config)
     result.report["reference_calibration"]["folder"] = str(reference_folder)

@@ -8,7 +8,7 @@ and 950 mm drops were released by hand onto a steel plate placed on the ground
 plate of a declared 20 kg on a spring and dashpot, the same for both hand-released drops (a
 constant fitted per drop would be a fudge). The skin is the same for all four drops.
 
-For each candidate (``python -m headform.identification`` or ``headform validate
+For each candidate (``python -m headform_lab.identification`` or ``headform validate
 --cross-validate --law all``):
 
 1. the full fit: all free constants by least squares on the relative peak and HIC36 errors of
@@ -33,8 +33,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from headform.params import MODEL_VERSION, DropConditions, InvalidParameterError, preset
-from headform.seed_data import LabDrop, lab_drops
 from headform.solver import DropResult, SimulationError, simulate_drop
+from headform_lab.seed_data import LabDrop, lab_drops
 
 STRING_RIG = "string_rig"
 HAND_RELEASE = "hand_release_ground_plate"

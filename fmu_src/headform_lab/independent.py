@@ -1,7 +1,7 @@
 """An independent generator of laboratory-like drop-test records: a rigid sphere on a nonlinear
 damped contact, with its own 3-D rigid-body kinematics. It does not use the FE solver.
 
-The loop's synthetic data (:mod:`headform.synthetic`) come from the project's own solver, so
+The loop's synthetic data (:mod:`headform_lab.synthetic`) come from the project's own solver, so
 the loop never saw a truth of another model form. Here the headform is a rigid sphere (the
 declared mass, diameter, principal inertia, CG and accelerometer offsets of the headform
 preset) falling onto a plate:
@@ -16,13 +16,13 @@ preset) falling onto a plate:
 
 The accelerometer reads the specific force at its seismic mass in the body frame (zero in free
 fall), like the solver's raw accelerometer, on a uniform grid; the laboratory chain, noise and
-the CSV + JSON writing are those of :mod:`headform.synthetic` (:func:`headform.synthetic.
+the CSV + JSON writing are those of :mod:`headform_lab.synthetic` (:func:`headform_lab.synthetic.
 lab_record`). Time zero is the instant the sphere's lowest point is ``gap_m`` (0.5 mm) above the
 plate, as in the solver.
 
 Each library effect acts "the same physical way": the effect is applied to the headform
 parameters and drop conditions exactly as the loop applies it to the solver
-(:meth:`headform.effects.Effect.apply_model`), and the change of the headform parameters is
+(:meth:`headform_lab.effects.Effect.apply_model`), and the change of the headform parameters is
 translated into the sphere's constants by :func:`sphere_from_params`: the skin's shear modulus
 scales k, the viscoelastic branch's viscosity G1 tau scales alpha (the branch's dashpot limit:
 its relaxation time is well below the pulse), the friction coefficient is mu, the support
@@ -45,7 +45,6 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from headform.measured import MeasuredTest, write_test
 from headform.params import (
     G_UNIT_M_PER_S2,
     GRAVITY_M_PER_S2,
@@ -53,7 +52,8 @@ from headform.params import (
     HeadformParams,
     InvalidParameterError,
 )
-from headform.synthetic import HIDDEN_EFFECTS, SyntheticTest, recorded_dataset
+from headform_lab.measured import MeasuredTest, write_test
+from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, recorded_dataset
 
 CONTACT_STIFFNESS_N_PER_M_N = 1.06e7
 """k of the contact law (N / m^n, the adult's and the child's). With :data:`CONTACT_EXPONENT`
@@ -381,7 +381,7 @@ def independent_dataset(
 ) -> list[MeasuredTest]:
     """The tests of one independent data set with the effect ``hidden`` (None: noise only);
     ``values`` default to :data:`INDEPENDENT_EFFECTS` [hidden]. The same options and record
-    layout as :func:`headform.synthetic.synthetic_dataset`."""
+    layout as :func:`headform_lab.synthetic.synthetic_dataset`."""
 
     def drop(
         params: HeadformParams, nominal: HeadformParams, conditions: DropConditions
@@ -410,8 +410,8 @@ def write_independent_dataset(
         write_test(folder, test, overwrite=True)
     shown = values if values is not None else INDEPENDENT_EFFECTS.get(hidden or "", {})
     (folder / "README.md").write_text(
-        "Independent data set (headform.independent: a rigid sphere on a Hunt-Crossley contact, "
-        "not the FE solver), not a measurement.\n\n"
+        "Independent data set (headform_lab.independent: a rigid sphere on a Hunt-Crossley "
+        "contact, not the FE solver), not a measurement.\n\n"
         f"Hidden effect: {hidden or 'none (noise only)'} {json.dumps(shown)}\n"
         f"Generator settings: {json.dumps(dict(kwargs), default=str)}\n",
         encoding="utf-8",

@@ -1,17 +1,17 @@
 """The measured-data loop: residual -> missing effect -> add it -> error before and after.
 
-Given a data set (a folder of measured drop tests, :mod:`headform.measured`, or a scalar data set
-of peak/HIC results, :func:`read_scalar_dataset`), :func:`run_loop`
+Given a data set (a folder of measured drop tests, :mod:`headform_lab.measured`, or a scalar data
+set of peak/HIC results, :func:`read_scalar_dataset`), :func:`run_loop`
 
 1. simulates every test at its declared conditions with the current model and passes the result
-   through the measurement chain of :mod:`headform.effects` (anti-alias, sampling on the test's
+   through the measurement chain of :mod:`headform_lab.effects` (anti-alias, sampling on the test's
    own sample instants, the declared CFC filter); an unfiltered record is CFC 1000-filtered on
    both sides. Time is aligned by contact onset, then refined: every fit below carries one time
    shift per test as a nuisance parameter (within +-0.5 ms of the onset alignment);
 2. computes the residual and the errors per test and for the set (peak, HIC15, HIC36 in %, the
-   NRMSE of the resultant over the pulse, the ISO/TS 18571 rating, :mod:`headform.rating`) and
+   NRMSE of the resultant over the pulse, the ISO/TS 18571 rating, :mod:`headform_lab.rating`) and
    the noise floor from the record's quiet segment (pre-trigger, else the free flight after
-   the rebound, else the tail: :func:`headform.measured.record_noise_floor`; per axis,
+   the rebound, else the tail: :func:`headform_lab.measured.record_noise_floor`; per axis,
    pooled over the tests of one sample rate and filter), plus the
    diagnostic signatures (delta-v against the model's, residual scaling with impact speed,
    residual spectrum, lateral channels, pre-trigger level, tail after the pulse);
@@ -59,7 +59,17 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.optimize import least_squares
 
-from headform.effects import (
+from headform.metrics import hic
+from headform.params import (
+    G_UNIT_M_PER_S2,
+    GRAVITY_M_PER_S2,
+    MODEL_VERSION,
+    DropConditions,
+    HeadformParams,
+    InvalidParameterError,
+)
+from headform.solver import SimulationError, simulate_drop
+from headform_lab.effects import (
     EFFECT_NAMES,
     ChainSettings,
     Effect,
@@ -72,7 +82,7 @@ from headform.effects import (
     sample_splines,
     sampled_trace,
 )
-from headform.measured import (
+from headform_lab.measured import (
     FILTERS,
     HEADFORMS,
     DataFormatError,
@@ -83,18 +93,8 @@ from headform.measured import (
     read_dataset,
     record_noise_floor,
 )
-from headform.metrics import hic
-from headform.mismatch import base_mismatch
-from headform.params import (
-    G_UNIT_M_PER_S2,
-    GRAVITY_M_PER_S2,
-    MODEL_VERSION,
-    DropConditions,
-    HeadformParams,
-    InvalidParameterError,
-)
-from headform.rating import hic_error_pct, iso18571, nrmse, peak_error_pct
-from headform.solver import SimulationError, simulate_drop
+from headform_lab.mismatch import base_mismatch
+from headform_lab.rating import hic_error_pct, iso18571, nrmse, peak_error_pct
 
 SCALAR_FILE = "scalar_results.csv"
 """A data set folder holding this file is a scalar data set (peak/HIC per test)."""
@@ -159,7 +159,7 @@ class LoopConfig:
     this many of the significant candidates with the best dBIC (and for every rival within the
     ambiguity margin of the best). ``base_params``: (field, value) pairs of
     :class:`~headform.params.HeadformParams` that replace the preset's in every test's base model
-    (a recalibrated base, :mod:`headform.reference`); empty: the preset.
+    (a recalibrated base, :mod:`headform_lab.reference`); empty: the preset.
     """
 
     effects: tuple[str, ...] = EFFECT_NAMES
@@ -320,7 +320,7 @@ def _scalar_row(path: Path, line_no: int, cells: dict[str, str]) -> ScalarTest:
 
 def load_dataset(folder: Path | str) -> list[MeasuredTest] | ScalarDataset:
     """A scalar data set if the folder holds ``scalar_results.csv`` (and nothing else but
-    documentation), else the measured tests of :func:`headform.measured.read_dataset`."""
+    documentation), else the measured tests of :func:`headform_lab.measured.read_dataset`."""
     folder = Path(folder)
     if (folder / SCALAR_FILE).is_file():
         for path in sorted(folder.iterdir()):
@@ -1255,7 +1255,7 @@ def base_fit(
     """The base model's (``config.base_params``) noise-weighted residual on a data set at its
     fitted time shifts, whose sum of squares is the loop's chi2 of the current model, and with
     ``errors`` its errors per test (the report's keys); for a recalibration of the base model
-    (:mod:`headform.reference`)."""
+    (:mod:`headform_lab.reference`)."""
     config = (config or LoopConfig()).validate()
     problem = _set_up(data, config)
     null = _null_candidate(problem, config)

@@ -6,8 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from headform.params import DropConditions, HeadformParams, preset
-from headform.seed_data import LabDrop, lab_drops, requirements
 from headform.solver import DropResult, simulate_drop
+from headform_lab.seed_data import LabDrop, lab_drops, requirements
 
 CERTIFICATION_DROP_HEIGHT_M = 0.376
 VALIDATION_PEAK_BOUND_PCT = 8.2

@@ -2,7 +2,7 @@
 measurement chain, with noise, as CSV + JSON sidecar tests.
 
 Each test: the solver's drop at the *actual* conditions (the declared ones with a hidden model
-effect applied), its raw accelerometer through the chain of :mod:`headform.effects` (mount
+effect applied), its raw accelerometer through the chain of :mod:`headform_lab.effects` (mount
 resonance if hidden, anti-alias filter, sampling at ``sample_rate_hz`` with a random sub-sample
 phase), white Gaussian noise of ``noise_g`` per axis added at the sampler, the laboratory's CFC
 filter (the declared one, or another under a hidden ``filter_mismatch``), gain and zero offset.
@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from headform.effects import ChainSettings, Effect, effect, lab_processing, sample_splines
-from headform.effects import sampled_trace as _sampled_trace
-from headform.loop import simulate_trace
-from headform.measured import MeasuredTest, TestConditions, write_test
 from headform.params import DropConditions, HeadformParams, InvalidParameterError
+from headform_lab.effects import ChainSettings, Effect, effect, lab_processing, sample_splines
+from headform_lab.effects import sampled_trace as _sampled_trace
+from headform_lab.loop import simulate_trace
+from headform_lab.measured import MeasuredTest, TestConditions, write_test
 
 
 @dataclass(frozen=True)
@@ -207,7 +207,7 @@ def write_synthetic_dataset(
         write_test(folder, test, overwrite=True)
     shown = values if values is not None else HIDDEN_EFFECTS.get(hidden or "", {})
     (folder / "README.md").write_text(
-        "Synthetic data set (headform.synthetic), not a measurement.\n\n"
+        "Synthetic data set (headform_lab.synthetic), not a measurement.\n\n"
         f"Hidden effect: {hidden or 'none (noise only)'} {json.dumps(shown)}\n"
         f"Generator settings: {json.dumps({k: v for k, v in kwargs.items()}, default=str)}\n",
         encoding="utf-8",

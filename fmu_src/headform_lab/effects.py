@@ -11,13 +11,14 @@ Each effect has a null setting (the effect absent: the current model and the dec
 parameters mapped from unit coordinates ``u`` (the fit works in ``u``; ``u = 0`` is the null
 setting of every effect that has one). Model effects carry a small *design*: the points in ``u``
 at which the loop simulates to build a quadratic surrogate of the response (see
-:mod:`headform.loop`); the design's extent is the fit's bound.
+:mod:`headform_lab.loop`); the design's extent is the fit's bound.
 
 The measurement chain (:func:`sampled_trace`, :func:`chain_output`) models a laboratory
 acquisition: true body-frame acceleration (the solver's raw accelerometer, zero in the free flight
 before and after contact) -> optional accelerometer-mount resonance -> anti-alias low-pass and
 sampling at the test's rate -> the laboratory's CFC filter -> gain -> zero offset. Synthetic data
-(:mod:`headform.synthetic`) and the model side of every comparison go through the same functions.
+(:mod:`headform_lab.synthetic`) and the model side of every comparison go through the same
+functions.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from scipy import signal as sp_signal
 from scipy.interpolate import CubicSpline
 
 from headform.filters import cfc_filter
-from headform.measured import FILTERS
 from headform.params import DropConditions, HeadformParams, InvalidParameterError
+from headform_lab.measured import FILTERS
 
 ANTI_ALIAS_FRACTION = 0.4
 """Anti-alias corner of the sampling model as a fraction of the sample rate (0.8 x Nyquist)."""
@@ -50,7 +51,7 @@ class ChainSettings:
     """Settings of the measurement chain; the defaults are the declared, ideal chain.
 
     ``lab_filter`` None means the filter the test declares; otherwise one of
-    :data:`headform.measured.FILTERS` (a filter class mismatch). ``resonance_hz`` None means no
+    :data:`headform_lab.measured.FILTERS` (a filter class mismatch). ``resonance_hz`` None means no
     mount resonance.
     """
 

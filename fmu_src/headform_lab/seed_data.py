@@ -1,4 +1,4 @@
-"""Typed access to the seed paper's numbers shipped in ``headform/data/``.
+"""Typed access to the seed paper's numbers shipped in ``headform_lab/data/``.
 
 The seed paper is "MADYMO Modeling of the IHRA Head-form Impactor"; every CSV file in the data
 folder starts with ``# source:`` comment lines naming the table and any correction, then one
@@ -139,9 +139,9 @@ def _convert(label: str, lineno: int, name: str, value: str, kind: type) -> floa
 
 
 def shipped_table(filename: str, kinds: ColumnKinds) -> Table:
-    """Parse a CSV file shipped in ``headform/data`` (read through importlib.resources)."""
-    resource = resources.files("headform").joinpath("data", filename)
-    return parse_table(f"headform/data/{filename}", resource.read_text(encoding="utf-8"), kinds)
+    """Parse a CSV file shipped in ``headform_lab/data`` (read through importlib.resources)."""
+    resource = resources.files("headform_lab").joinpath("data", filename)
+    return parse_table(f"headform_lab/data/{filename}", resource.read_text(encoding="utf-8"), kinds)
 
 
 def _table(number: int, kinds: ColumnKinds) -> Table:
