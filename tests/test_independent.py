@@ -24,7 +24,8 @@ from headform_lab.independent import (
     write_independent_dataset,
 )
 from headform_lab.loop import LoopConfig, run_loop
-from headform_lab.measured import TestConditions, read_dataset
+from headform_lab.measured import read_dataset
+from headform_lab.records import TestConditions
 from headform_lab.synthetic import SyntheticTest
 
 ADULT = TestConditions("adult", 0.376, 20_000.0, "CFC1000")

@@ -11,7 +11,7 @@ import pytest
 
 from headform.params import InvalidParameterError
 from headform_lab.iso_mme import ChannelCode, read_iso_mme, write_iso_mme
-from headform_lab.measured import DataFormatError, MeasuredTest, TestConditions
+from headform_lab.records import DataFormatError, MeasuredTest, TestConditions
 
 LAB = Path(__file__).parent / "data" / "iso_mme" / "LAB0376"
 FS_HZ = 20_000.0

@@ -24,8 +24,8 @@ from headform_lab.loop import (
     run_folder,
     run_loop,
 )
-from headform_lab.measured import DataFormatError
 from headform_lab.protocols import validation
+from headform_lab.records import DataFormatError
 from headform_lab.seed_data import lab_drops
 from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, synthetic_dataset
 from headform_tools.cli import main

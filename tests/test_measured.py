@@ -15,9 +15,6 @@ import pytest
 from headform.params import DropConditions, InvalidParameterError, preset
 from headform_lab.iso_mme import write_iso_mme
 from headform_lab.measured import (
-    DataFormatError,
-    MeasuredTest,
-    TestConditions,
     contact_onset_s,
     from_model,
     noise_floor_g,
@@ -26,6 +23,7 @@ from headform_lab.measured import (
     read_test,
     write_test,
 )
+from headform_lab.records import DataFormatError, MeasuredTest, TestConditions
 
 DATA = Path(__file__).parent / "data"
 FS_HZ = 20_000.0

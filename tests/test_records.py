@@ -25,14 +25,13 @@ from headform_lab.effects import fast_cfc_filter, noise_bandwidth_fraction
 from headform_lab.iso_mme import read_iso_mme, write_iso_mme
 from headform_lab.loop import LoopConfig, run_folder, run_loop
 from headform_lab.measured import (
-    DataFormatError,
-    MeasuredTest,
     contact_onset_s,
     detect_filter,
     read_dataset,
     read_test,
     write_test,
 )
+from headform_lab.records import DataFormatError, MeasuredTest
 from headform_lab.synthetic import SyntheticTest, synthetic_dataset
 
 NOISE_G = 1.0

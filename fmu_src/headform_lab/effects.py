@@ -34,7 +34,7 @@ from scipy.interpolate import CubicSpline
 
 from headform.filters import cfc_filter
 from headform.params import DropConditions, HeadformParams, InvalidParameterError
-from headform_lab.measured import FILTERS
+from headform_lab.records import FILTERS
 
 ANTI_ALIAS_FRACTION = 0.4
 """Anti-alias corner of the sampling model as a fraction of the sample rate (0.8 x Nyquist)."""
@@ -51,7 +51,7 @@ class ChainSettings:
     """Settings of the measurement chain; the defaults are the declared, ideal chain.
 
     ``lab_filter`` None means the filter the test declares; otherwise one of
-    :data:`headform_lab.measured.FILTERS` (a filter class mismatch). ``resonance_hz`` None means no
+    :data:`headform_lab.records.FILTERS` (a filter class mismatch). ``resonance_hz`` None means no
     mount resonance.
     """
 

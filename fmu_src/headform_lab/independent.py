@@ -52,7 +52,8 @@ from headform.params import (
     HeadformParams,
     InvalidParameterError,
 )
-from headform_lab.measured import MeasuredTest, write_test
+from headform_lab.measured import write_test
+from headform_lab.records import MeasuredTest
 from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, recorded_dataset
 
 CONTACT_STIFFNESS_N_PER_M_N = 1.06e7

@@ -52,11 +52,11 @@ from pathlib import Path
 import numpy as np
 
 from headform.params import GRAVITY_M_PER_S2, InvalidParameterError
-from headform_lab.measured import (
+from headform_lab.records import (
     DataFormatError,
     MeasuredTest,
     TestConditions,
-    _sample_rate_problem,
+    sample_rate_problem,
 )
 
 STANDARD_GRAVITY_M_PER_S2 = 9.80665
@@ -305,7 +305,7 @@ def read_iso_mme(
 
     time_s = x.time_s
     step = np.diff(time_s)
-    if np.any(step <= 0.0) or _sample_rate_problem(step, 1.0 / float(np.mean(step))):
+    if np.any(step <= 0.0) or sample_rate_problem(step, 1.0 / float(np.mean(step))):
         raise DataFormatError(x.path, None, "time base is not uniformly sampled")
     sample_rate_hz = float(f"{1.0 / x.sampling_interval_s:.12g}")
     object_number = _test_object_number(x, mme)

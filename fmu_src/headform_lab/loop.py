@@ -82,19 +82,10 @@ from headform_lab.effects import (
     sample_splines,
     sampled_trace,
 )
-from headform_lab.measured import (
-    FILTERS,
-    HEADFORMS,
-    DataFormatError,
-    MeasuredTest,
-    NoiseFloor,
-    TestConditions,
-    contact_onset_s,
-    read_dataset,
-    record_noise_floor,
-)
+from headform_lab.measured import NoiseFloor, contact_onset_s, read_dataset, record_noise_floor
 from headform_lab.mismatch import base_mismatch
 from headform_lab.rating import hic_error_pct, iso18571, nrmse, peak_error_pct
+from headform_lab.records import FILTERS, HEADFORMS, DataFormatError, MeasuredTest, TestConditions
 
 SCALAR_FILE = "scalar_results.csv"
 """A data set folder holding this file is a scalar data set (peak/HIC per test)."""

@@ -31,7 +31,8 @@ A data set folder may also hold ISO-MME tests (one sub-folder per test with its 
 see :mod:`headform_lab.iso_mme`) and documentation files (``.md``, ``.txt``). Anything else is an
 error: nothing is silently skipped. Every problem raises :class:`DataFormatError` (a
 ``ValueError``) whose message starts with ``file:line:`` (the line is given whenever the
-problem sits on one line).
+problem sits on one line). The test in memory (:class:`MeasuredTest`, :class:`TestConditions`)
+and the error live in :mod:`headform_lab.records`, shared with the ISO-MME reader.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ import difflib
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,7 +51,17 @@ from headform.params import (
     DropConditions,
     HeadformParams,
     InvalidParameterError,
-    preset,
+)
+from headform_lab.iso_mme import read_iso_mme
+from headform_lab.records import (
+    AXES,
+    FILTERS,
+    HEADFORMS,
+    DataFormatError,
+    MeasuredTest,
+    TestConditions,
+    is_number,
+    sample_rate_problem,
 )
 
 CSV_HEADER = ("time_s", "ax_g", "ay_g", "az_g")
@@ -61,162 +72,11 @@ CSV_RESULTANT_COLUMN = "ar_g"
 RESULTANT_TOLERANCE = 0.01
 """A resultant column must match the resultant of three recorded axes within this fraction of
 its peak."""
-AXES = "xyz"
-HEADFORMS = ("adult", "child")
-FILTERS = ("none", "CFC60", "CFC180", "CFC600", "CFC1000")
-"""Allowed ``filter`` values: the SAE J211 / ISO 6487 channel frequency classes, or none."""
-NOMINAL_DIAMETER_M = 0.165
 DOC_SUFFIXES = (".md", ".txt")
-SAMPLE_STEP_TOLERANCE = 0.05
-"""Largest relative deviation of one time step from 1 / sample_rate_hz."""
-SAMPLE_RATE_TOLERANCE = 1e-3
-"""Largest relative deviation of the mean time step from 1 / sample_rate_hz."""
 
 _REQUIRED_KEYS = ("headform", "drop_height_m", "sample_rate_hz", "filter")
 _OPTIONAL_KEYS = ("impact_angle_deg", "mass_kg", "diameter_m")
 _KNOWN_KEYS = _REQUIRED_KEYS + _OPTIONAL_KEYS
-
-
-class DataFormatError(ValueError):
-    """A measured-data file is malformed; the message names the file and, where known, the line."""
-
-    def __init__(self, path: Path | str, line: int | None, message: str) -> None:
-        self.path = Path(path)
-        self.line = line
-        self.reason = message
-        where = f"{self.path}:{line}" if line is not None else f"{self.path}"
-        super().__init__(f"{where}: {message}")
-
-
-@dataclass(frozen=True)
-class TestConditions:
-    """Declared conditions of one drop test (SI units)."""
-
-    headform: str
-    drop_height_m: float
-    sample_rate_hz: float
-    filter: str
-    impact_angle_deg: float = 0.0
-    mass_kg: float | None = None
-    diameter_m: float = NOMINAL_DIAMETER_M
-
-    __test__ = False  # not a pytest test class despite the name
-
-    def __post_init__(self) -> None:
-        if self.headform not in HEADFORMS:
-            raise InvalidParameterError("headform", self.headform, f"one of {list(HEADFORMS)}")
-        if self.filter not in FILTERS:
-            raise InvalidParameterError("filter", self.filter, f"one of {list(FILTERS)}")
-        if self.mass_kg is None:
-            object.__setattr__(self, "mass_kg", float(preset(self.headform).mass_kg))
-        if not (_is_number(self.drop_height_m) and self.drop_height_m > 0.0):
-            raise InvalidParameterError("drop_height_m", self.drop_height_m, "a height > 0 m")
-        if not (_is_number(self.sample_rate_hz) and 0.0 < self.sample_rate_hz < 1e8):
-            raise InvalidParameterError("sample_rate_hz", self.sample_rate_hz, "(0, 1e8) Hz")
-        self.headform_params()
-        self.drop_conditions()
-
-    def headform_params(self) -> HeadformParams:
-        """The validated headform preset with the declared mass and diameter."""
-        return preset(self.headform, mass_kg=self.mass_kg, diameter_m=self.diameter_m)
-
-    def drop_conditions(self, **overrides: object) -> DropConditions:
-        """The validated solver drop conditions (free fall from ``drop_height_m``)."""
-        values: dict[str, object] = {
-            "drop_height_m": self.drop_height_m,
-            "impact_angle_deg": self.impact_angle_deg,
-        }
-        values.update(overrides)
-        return DropConditions(**values).validate()
-
-    @property
-    def cfc(self) -> int | None:
-        """The channel frequency class as an integer (1000 for ``CFC1000``), None if unfiltered."""
-        return None if self.filter == "none" else int(self.filter[3:])
-
-    def to_dict(self) -> dict[str, object]:
-        return {
-            "headform": self.headform,
-            "drop_height_m": self.drop_height_m,
-            "impact_angle_deg": self.impact_angle_deg,
-            "sample_rate_hz": self.sample_rate_hz,
-            "filter": self.filter,
-            "mass_kg": self.mass_kg,
-            "diameter_m": self.diameter_m,
-        }
-
-
-@dataclass(frozen=True, eq=False)
-class MeasuredTest:
-    """One measured (or simulated) drop test: declared conditions and the accelerometer record.
-
-    ``time_s`` is (n,) strictly increasing with the declared sample rate; ``accel_g`` is (n, 3),
-    body-frame x, y, z in g. ``source`` is the file the test was read from (empty if built).
-    ``axes`` names the recorded axes (``"xyz"``, or a subset holding z such as ``"z"`` or
-    ``"xz"``); the columns of the axes not recorded are zero. ``filter_source`` says whether
-    ``conditions.filter`` was ``"declared"`` or ``"detected"`` (:func:`detect_filter`);
-    ``notes`` are what the reader noticed and did not refuse (unused sidecar keys, an unused
-    resultant column, a detected filter), for the loop's report.
-    """
-
-    name: str
-    conditions: TestConditions
-    time_s: np.ndarray
-    accel_g: np.ndarray
-    source: str = field(default="")
-    axes: str = AXES
-    filter_source: str = "declared"
-    notes: tuple[str, ...] = ()
-
-    __test__ = False
-
-    def __post_init__(self) -> None:
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", self.name):
-            raise InvalidParameterError(
-                "name", self.name, "letters, digits, '_', '-', '.' (starting with a letter/digit)"
-            )
-        time_s = np.array(self.time_s, dtype=np.float64)
-        accel_g = np.array(self.accel_g, dtype=np.float64)
-        if time_s.ndim != 1 or time_s.size < 2:
-            raise InvalidParameterError("time_s", time_s.shape, "a 1-D array of >= 2 samples")
-        if accel_g.shape != (time_s.size, 3):
-            raise InvalidParameterError("accel_g", accel_g.shape, f"shape ({time_s.size}, 3)")
-        if not (np.all(np.isfinite(time_s)) and np.all(np.isfinite(accel_g))):
-            raise InvalidParameterError("time_s/accel_g", "non-finite values", "finite numbers")
-        step = np.diff(time_s)
-        if np.any(step <= 0.0):
-            raise InvalidParameterError("time_s", "not strictly increasing", "increasing times")
-        bad = _sample_rate_problem(step, self.conditions.sample_rate_hz)
-        if bad is not None:
-            raise InvalidParameterError("time_s", bad[1], "steps of 1 / sample_rate_hz")
-        if self.axes not in ("xyz", "xz", "yz", "z"):
-            raise InvalidParameterError("axes", self.axes, "'xyz', 'xz', 'yz' or 'z'")
-        missing = [k for k, a in enumerate(AXES) if a not in self.axes]
-        if missing and np.any(accel_g[:, missing] != 0.0):
-            raise InvalidParameterError("accel_g", "non-zero unrecorded axis", "zero columns")
-        if self.filter_source not in ("declared", "detected"):
-            raise InvalidParameterError(
-                "filter_source", self.filter_source, "'declared' or 'detected'"
-            )
-        object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
-        time_s.setflags(write=False)
-        accel_g.setflags(write=False)
-        object.__setattr__(self, "time_s", time_s)
-        object.__setattr__(self, "accel_g", accel_g)
-
-    @property
-    def resultant_g(self) -> np.ndarray:
-        """Resultant acceleration (n,) in g, derived from the three axes."""
-        return np.sqrt(np.sum(self.accel_g**2, axis=1))
-
-    @property
-    def n_samples(self) -> int:
-        return int(self.time_s.size)
-
-    @property
-    def axis_mask(self) -> np.ndarray:
-        """(3,) booleans: which of x, y, z are recorded."""
-        return np.array([a in self.axes for a in AXES])
 
 
 def from_model(
@@ -303,8 +163,6 @@ def read_dataset(folder: Path | str) -> list[MeasuredTest]:
             raise DataFormatError(path, None, f"JSON sidecar without its CSV {stem}.csv")
     tests = [read_test(csvs[stem]) for stem in sorted(csvs)]
     if iso_folders:
-        from headform_lab.iso_mme import read_iso_mme
-
         tests.extend(read_iso_mme(p) for p in iso_folders)
     if not tests:
         raise DataFormatError(folder, None, "data set folder holds no test")
@@ -397,7 +255,7 @@ def _read_sidecar(json_path: Path) -> tuple[dict[str, object], list[str], str]:
     for key in ("drop_height_m", "sample_rate_hz", "impact_angle_deg", "mass_kg", "diameter_m"):
         if key in data:
             value = data[key]
-            if not _is_number(value):
+            if not is_number(value):
                 raise DataFormatError(
                     json_path,
                     _key_line(text, key),
@@ -518,7 +376,7 @@ def _read_csv(path: Path, sample_rate_hz: float) -> tuple[np.ndarray, np.ndarray
     if len(rows) < 2:
         raise DataFormatError(path, None, f"needs at least 2 samples, has {len(rows)}")
     data = np.array(rows, dtype=np.float64)
-    problem = _sample_rate_problem(np.diff(data[:, 0]), sample_rate_hz)
+    problem = sample_rate_problem(np.diff(data[:, 0]), sample_rate_hz)
     if problem is not None:
         index, message = problem
         line = None if index is None else index + 3  # step i ends on data row i + 1 (line i + 3)
@@ -560,28 +418,6 @@ def _read_csv(path: Path, sample_rate_hz: float) -> tuple[np.ndarray, np.ndarray
     return data[:, 0], accel, axes, notes
 
 
-def _sample_rate_problem(
-    step_s: np.ndarray, sample_rate_hz: float
-) -> tuple[int | None, str] | None:
-    """(index of the first bad step or None for the mean, message), or None when consistent."""
-    expected = 1.0 / sample_rate_hz
-    deviation = np.abs(step_s - expected) / expected
-    bad = np.flatnonzero(deviation > SAMPLE_STEP_TOLERANCE)
-    if bad.size:
-        i = int(bad[0])
-        return i, (
-            f"time step {step_s[i]:.6g} s inconsistent with the declared sample rate "
-            f"{sample_rate_hz:g} Hz (step {expected:.6g} s)"
-        )
-    mean_rate = 1.0 / float(np.mean(step_s))
-    if abs(mean_rate - sample_rate_hz) > SAMPLE_RATE_TOLERANCE * sample_rate_hz:
-        return None, (
-            f"mean sample rate of the time column {mean_rate:.6g} Hz inconsistent with the "
-            f"declared {sample_rate_hz:g} Hz"
-        )
-    return None
-
-
 def _read_text(path: Path) -> str:
     try:
         return path.read_text(encoding="utf-8-sig")
@@ -595,10 +431,6 @@ def _read_text(path: Path) -> str:
 def _key_line(text: str, key: str) -> int | None:
     match = re.search(r'"' + re.escape(key) + r'"\s*:', text)
     return None if match is None else text.count("\n", 0, match.start()) + 1
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -670,9 +502,9 @@ def contact_onset_s(
         raise InvalidParameterError("time_s/accel_g", "non-finite values", "finite numbers")
     if np.any(np.diff(time_s) <= 0.0):
         raise InvalidParameterError("time_s", "not strictly increasing", "increasing times")
-    if not (_is_number(threshold_g) and threshold_g > 0.0):
+    if not (is_number(threshold_g) and threshold_g > 0.0):
         raise InvalidParameterError("threshold_g", threshold_g, "a level > 0 g")
-    if not (_is_number(min_duration_s) and min_duration_s >= 0.0):
+    if not (is_number(min_duration_s) and min_duration_s >= 0.0):
         raise InvalidParameterError("min_duration_s", min_duration_s, ">= 0 s")
     if level[0] >= threshold_g:
         raise ValueError(
@@ -703,7 +535,7 @@ def noise_floor_g(test: MeasuredTest, pre_trigger_s: float) -> NoiseFloor:
     when it does not or when the segment has fewer than 8 samples. The loop uses
     :func:`record_noise_floor`, which never refuses.
     """
-    if not (_is_number(pre_trigger_s) and pre_trigger_s > 0.0):
+    if not (is_number(pre_trigger_s) and pre_trigger_s > 0.0):
         raise InvalidParameterError("pre_trigger_s", pre_trigger_s, "a duration > 0 s")
     t0 = float(test.time_s[0])
     t_end = t0 + pre_trigger_s
@@ -742,7 +574,7 @@ def record_noise_floor(
     filter's smear of the pulse end has mostly decayed. ``bandwidth_fraction``
     is the white-noise bandwidth fraction of the record's filter (n_eff / n, 1 if unfiltered).
     """
-    if not (_is_number(bandwidth_fraction) and 0.0 < bandwidth_fraction <= 1.0):
+    if not (is_number(bandwidth_fraction) and 0.0 < bandwidth_fraction <= 1.0):
         raise InvalidParameterError("bandwidth_fraction", bandwidth_fraction, "(0, 1]")
     t = test.time_s
     t0, t1 = float(t[0]), float(t[-1])

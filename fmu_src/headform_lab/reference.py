@@ -51,7 +51,7 @@ from headform_lab.loop import (
     load_dataset,
     run_loop,
 )
-from headform_lab.measured import MeasuredTest
+from headform_lab.records import MeasuredTest
 
 CALIBRATED = ("skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent")
 """The base model's free constants, refitted on the reference drops."""

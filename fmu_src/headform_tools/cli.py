@@ -258,7 +258,7 @@ def _batch_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_loop(args: argparse.Namespace) -> int:
-    from headform_lab.measured import DataFormatError
+    from headform_lab.records import DataFormatError
     from headform_tools.loop_report import run_and_report
 
     effects = tuple(e.strip() for e in args.effects.split(",")) if args.effects else None
