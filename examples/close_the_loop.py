@@ -12,7 +12,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from headform_lab.loop import LoopConfig
+from headform_lab.loop.config import LoopConfig
 from headform_lab.synthetic import write_synthetic_dataset
 from headform_tools.loop_report import run_and_report
 

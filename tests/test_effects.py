@@ -26,6 +26,7 @@ from headform_lab.effects import (
     sampled_trace,
     support_stiffness_n_per_m,
 )
+from headform_lab.records import TestConditions
 
 ISSUE_NAMES = (
     "skin_viscoelasticity", "skin_stiffness_shift", "support_compliance", "friction",
@@ -193,3 +194,23 @@ def test_effect_values_are_validated_by_the_solver() -> None:
     fx2 = replace(fx, bounds_u=((-50.0, 50.0),))
     with pytest.raises(InvalidParameterError):
         fx2.apply_model(preset("adult"), DropConditions(), fx2.values(np.array([50.0])))
+
+
+def test_what_the_loop_asks_an_effect_for_its_fit() -> None:
+    """Start points, the choices tried and the parameters at a bound come from the effect."""
+    offset = effect("sensor_offset")
+    assert offset.starts(None) == ((0.0, 0.0, 0.0),)
+    # from the quiet segments' mean level, clipped to the -50..50 g range
+    assert offset.starts(np.array([1.5, -80.0, 0.25])) == ((1.5, -50.0, 0.25),)
+    gain = effect("sensor_gain_error")
+    assert gain.starts(np.array([3.0, 3.0, 3.0])) == ((0.0,),)
+    assert gain.at_bound(np.array([0.0])) == [] and gain.at_bound(np.array([3.0])) == ["gain"]
+    assert gain.values(np.array([3.0]))["gain"] == pytest.approx(1.3)
+    filt = effect("filter_mismatch")
+    choices = filt.parameters[0].choices
+    same = [TestConditions("adult", 0.376, 20_000.0, "CFC1000")] * 2
+    mixed = same[:1] + [TestConditions("adult", 0.5, 20_000.0, "CFC600")]
+    # the filter every test declares is the current model, not a mismatch
+    assert [choices[i] for i in filt.choices_to_try(same)] == ["CFC60", "CFC180", "CFC600", "none"]
+    assert filt.choices_to_try(mixed) == list(range(len(choices)))
+    assert filt.at_bound(np.array([float(len(choices) - 1)])) == []  # discrete: no bound

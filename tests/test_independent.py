@@ -23,7 +23,8 @@ from headform_lab.independent import (
     sphere_from_params,
     write_independent_dataset,
 )
-from headform_lab.loop import LoopConfig, run_loop
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.driver import run_loop
 from headform_lab.measured import read_dataset
 from headform_lab.records import TestConditions
 from headform_lab.synthetic import SyntheticTest

@@ -18,12 +18,9 @@ import pytest
 from example_helpers import import_example
 from headform.metrics import hic
 from headform_lab.iso_mme import write_iso_mme
-from headform_lab.loop import (
-    LoopConfig,
-    read_scalar_dataset,
-    run_folder,
-    run_loop,
-)
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.dataset import read_scalar_dataset
+from headform_lab.loop.driver import run_folder, run_loop
 from headform_lab.protocols import validation
 from headform_lab.records import DataFormatError
 from headform_lab.seed_data import lab_drops

@@ -23,7 +23,8 @@ import pytest
 
 from headform_lab.effects import fast_cfc_filter, noise_bandwidth_fraction
 from headform_lab.iso_mme import read_iso_mme, write_iso_mme
-from headform_lab.loop import LoopConfig, run_folder, run_loop
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.driver import run_folder, run_loop
 from headform_lab.measured import (
     contact_onset_s,
     detect_filter,

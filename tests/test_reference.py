@@ -14,7 +14,8 @@ import pytest
 
 from headform.params import InvalidParameterError, preset
 from headform_lab.independent import independent_dataset, write_independent_dataset
-from headform_lab.loop import LoopConfig, run_loop
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.driver import run_loop
 from headform_lab.reference import (
     CALIBRATED,
     FLOW_EXPONENT_BOUNDS,

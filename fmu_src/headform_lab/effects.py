@@ -34,7 +34,7 @@ from scipy.interpolate import CubicSpline
 
 from headform.filters import cfc_filter
 from headform.params import DropConditions, HeadformParams, InvalidParameterError
-from headform_lab.records import FILTERS
+from headform_lab.records import FILTERS, TestConditions
 
 ANTI_ALIAS_FRACTION = 0.4
 """Anti-alias corner of the sampling model as a fraction of the sample rate (0.8 x Nyquist)."""
@@ -279,7 +279,11 @@ class Effect:
     setting is not inside the parameter space (a resonance, a different filter class).
     ``signatures`` says how the effect shows in the data; ``scalar_identifiable`` whether peak
     and HIC alone can reveal it; ``solver_parameters`` names the solver/FMU parameters that carry
-    a model effect.
+    a model effect. ``starts_u`` are the fit's start points (default: the null setting);
+    ``starts_at_quiet_level``: the fit starts instead at the mean level per axis of the records'
+    quiet segments (a zero offset shows there directly). ``declared_choice`` (discrete effects):
+    the choice that reproduces a test as declared, which the fit does not try when it is the
+    same for every test.
     """
 
     name: str
@@ -293,6 +297,10 @@ class Effect:
     has_null: bool = True
     solver_parameters: tuple[str, ...] = ()
     starts_u: tuple[tuple[float, ...], ...] = ()
+    starts_at_quiet_level: bool = False
+    declared_choice: Callable[[TestConditions], str] | None = field(
+        default=None, repr=False, compare=False
+    )
     model_apply: ModelApply | None = field(default=None, repr=False, compare=False)
     chain_apply: ChainApply | None = field(default=None, repr=False, compare=False)
 
@@ -320,6 +328,29 @@ class Effect:
                 for p in self.parameters
             ]
         )
+
+    def starts(self, quiet_mean_g: np.ndarray | None) -> tuple[tuple[float, ...], ...]:
+        """Start points of the fit in unit coordinates; ``quiet_mean_g`` is the mean level per
+        axis of the records' quiet segments (None for scalar data)."""
+        if self.starts_at_quiet_level and quiet_mean_g is not None:
+            lo, hi = np.array(self.bounds_u).T
+            u = [p.unit(float(v)) for p, v in zip(self.parameters, quiet_mean_g, strict=True)]
+            return (tuple(np.clip(u, lo, hi)),)
+        return self.starts_u or (tuple([0.0] * self.n_parameters),)
+
+    def choices_to_try(self, conditions: list[TestConditions]) -> list[int]:
+        """Indices of the choices a fit tries on tests of these conditions (discrete effects):
+        all but the :attr:`declared_choice` when it is the same for every test."""
+        declared = {self.declared_choice(c) for c in conditions} if self.declared_choice else set()
+        return [i for i, choice in enumerate(self.parameters[0].choices) if declared != {choice}]
+
+    def at_bound(self, u: np.ndarray) -> list[str]:
+        """Names of the continuous parameters that ended at a bound of their range."""
+        out = []
+        for p, ui, (lo, hi) in zip(self.parameters, u, self.bounds_u, strict=True):
+            if not p.choices and min(ui - lo, hi - ui) < 1e-3 * (hi - lo):
+                out.append(p.name)
+        return out
 
     def apply_model(
         self, params: HeadformParams, conditions: DropConditions, values: dict
@@ -413,6 +444,10 @@ def _offset(v: dict) -> ChainSettings:
 
 def _resonance(v: dict) -> ChainSettings:
     return ChainSettings(resonance_hz=v["frequency_hz"], resonance_damping_ratio=v["damping_ratio"])
+
+
+def _declared_filter(conditions: TestConditions) -> str:
+    return conditions.filter
 
 
 def _filter(v: dict) -> ChainSettings:
@@ -538,6 +573,7 @@ EFFECTS: dict[str, Effect] = {
             "independent of the impact speed",
             scalar_identifiable=False,
             bounds_u=((-50.0, 50.0),) * 3,
+            starts_at_quiet_level=True,
             chain_apply=_offset,
         ),
         Effect(
@@ -568,6 +604,7 @@ EFFECTS: dict[str, Effect] = {
             scalar_identifiable=True,
             bounds_u=((0.0, len(LAB_FILTER_CHOICES) - 1.0),),
             has_null=False,
+            declared_choice=_declared_filter,
             chain_apply=_filter,
         ),
     )

@@ -12,11 +12,11 @@ refit the base model's free skin constants, the viscoelastic branch of the skin:
   :data:`FLOW_EXPONENT_BOUNDS`,
 
 by ``scipy.optimize.least_squares`` on the peak and HIC36 of every reference test (the loop's
-scalar residual, :func:`headform_lab.loop.base_fit` on :func:`scalar_summary`: log ratios over 1 %
-and 2 %). The recalibrated constants become the loop's base (``LoopConfig.base_params``) for
-the search of the data set, and the report records the calibration under
-``reference_calibration``: the constants before and after, which ended at a bound, and the
-loop's errors per reference test before and after.
+scalar residual, :func:`headform_lab.loop.driver.base_fit` on :func:`scalar_summary`: log
+ratios over 1 % and 2 %). The recalibrated constants become the loop's base
+(``LoopConfig.base_params``) for the search of the data set, and the report records the
+calibration under ``reference_calibration``: the constants before and after, which ended at a
+bound, and the loop's errors per reference test before and after.
 
 Why peak and HIC36, not the loop's time-series chi2: on the independent generator's data
 (:mod:`headform_lab.independent`, a pulse longer than the FE model's) a fit of the chi2 trades the
@@ -40,17 +40,11 @@ from scipy.optimize import least_squares
 from headform.metrics import hic
 from headform.params import RANGES, InvalidParameterError, preset
 from headform_lab.effects import effect, fast_cfc_filter
-from headform_lab.loop import (
-    LoopConfig,
-    LoopResult,
-    ScalarDataset,
-    ScalarTest,
-    _jsonable,
-    _set_errors,
-    base_fit,
-    load_dataset,
-    run_loop,
-)
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.dataset import ScalarDataset, ScalarTest, load_dataset
+from headform_lab.loop.driver import base_fit, run_loop
+from headform_lab.loop.errors import set_errors
+from headform_lab.loop.report import LoopResult, jsonable
 from headform_lab.records import MeasuredTest
 
 CALIBRATED = ("skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent")
@@ -175,13 +169,13 @@ def calibrate_base(
             {"name": n, "before": b, "after": a}
             for n, b, a in zip(names, errors_before, errors_after, strict=True)
         ],
-        "error_before": _set_errors(errors_before),
-        "error_after": _set_errors(errors_after),
+        "error_before": set_errors(errors_before),
+        "error_after": set_errors(errors_after),
         "evaluations": evaluations["count"],
         "optimizer": sol.message,
         "wall_s": time.perf_counter() - t0,
     }
-    return after_values, _jsonable(report)
+    return after_values, jsonable(report)
 
 
 def run_with_reference(
@@ -190,7 +184,7 @@ def run_with_reference(
     config: LoopConfig | None = None,
 ) -> LoopResult:
     """Calibrate the base on ``reference`` (:func:`calibrate_base`), then
-    :func:`headform_lab.loop.run_loop` on ``data`` relative to it; the report gains
+    :func:`headform_lab.loop.driver.run_loop` on ``data`` relative to it; the report gains
     ``reference_calibration``."""
     config = (config or LoopConfig()).validate()
     values, calibration = calibrate_base(reference, config)
@@ -202,8 +196,8 @@ def run_with_reference(
 def run_folder_with_reference(
     folder: Path | str, reference_folder: Path | str, config: LoopConfig | None = None
 ) -> LoopResult:
-    """:func:`run_with_reference` on two data set folders (:func:`headform_lab.loop.load_dataset`);
-    the report names the reference folder."""
+    """:func:`run_with_reference` on two data set folders
+    (:func:`headform_lab.loop.dataset.load_dataset`); the report names the reference folder."""
     result = run_with_reference(load_dataset(folder), load_dataset(reference_folder), config)
     result.report["reference_calibration"]["folder"] = str(reference_folder)
     return result

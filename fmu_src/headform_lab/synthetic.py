@@ -24,7 +24,7 @@ import numpy as np
 from headform.params import DropConditions, HeadformParams, InvalidParameterError
 from headform_lab.effects import ChainSettings, Effect, effect, lab_processing, sample_splines
 from headform_lab.effects import sampled_trace as _sampled_trace
-from headform_lab.loop import simulate_trace
+from headform_lab.loop.simulation import simulate_trace
 from headform_lab.measured import write_test
 from headform_lab.records import MeasuredTest, TestConditions
 

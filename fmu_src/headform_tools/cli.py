@@ -277,7 +277,7 @@ def cmd_loop(args: argparse.Namespace) -> int:
 def _loop_with_reference(args: argparse.Namespace, effects: tuple[str, ...] | None) -> None:
     """``headform loop --reference``: recalibrate the base on the reference folder, then the
     loop on the data folder relative to it (headform_lab.reference); the report as without."""
-    from headform_lab.loop import LoopConfig
+    from headform_lab.loop.config import LoopConfig
     from headform_lab.reference import run_folder_with_reference
     from headform_tools.loop_report import write_report
 

@@ -18,7 +18,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from headform.metrics import hic  # noqa: E402
-from headform_lab.loop import LoopConfig, LoopResult, run_folder, write_report_json  # noqa: E402
+from headform_lab.loop.config import LoopConfig  # noqa: E402
+from headform_lab.loop.driver import run_folder  # noqa: E402
+from headform_lab.loop.report import LoopResult, write_report_json  # noqa: E402
 
 FIGURES = ("overlay.png", "residual.png")
 

@@ -1,0 +1,60 @@
+"""The loop's driver: a data set in, the report out (:func:`run_loop`), and the base model's
+residual on a data set for a recalibration (:func:`base_fit`)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from headform_lab.effects import effect
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.dataset import ScalarDataset, load_dataset, set_up
+from headform_lab.loop.errors import scalar_errors, series_errors
+from headform_lab.loop.fitting import fit_candidates, null_candidate
+from headform_lab.loop.report import LoopResult, build_result
+from headform_lab.loop.selection import select
+from headform_lab.loop.simulation import simulation_count
+from headform_lab.records import MeasuredTest
+
+
+def run_loop(
+    data: list[MeasuredTest] | ScalarDataset, config: LoopConfig | None = None
+) -> LoopResult:
+    """Run the loop on a data set (see :mod:`headform_lab.loop`)."""
+    config = (config or LoopConfig()).validate()
+    t_start = time.perf_counter()
+    sims_start = simulation_count()
+    problem = set_up(data, config)
+    null = null_candidate(problem, config)
+    names = [n for n in config.effects if not problem.scalar or effect(n).scalar_identifiable]
+    skipped = [n for n in config.effects if n not in names]
+    fits = fit_candidates(problem, names, null, config)
+    selection = select(problem, null, fits, config)
+    return build_result(problem, data, config, selection, skipped, fits.failures, sims_start,
+                        t_start)  # fmt: skip
+
+
+def base_fit(
+    data: list[MeasuredTest] | ScalarDataset, config: LoopConfig | None = None,
+    *, errors: bool = False,
+) -> tuple[np.ndarray, list[dict[str, float | None]] | None]:  # fmt: skip
+    """The base model's (``config.base_params``) noise-weighted residual on a data set at its
+    fitted time shifts, whose sum of squares is the loop's chi2 of the current model, and with
+    ``errors`` its errors per test (the report's keys); for a recalibration of the base model
+    (:mod:`headform_lab.reference`)."""
+    config = (config or LoopConfig()).validate()
+    problem = set_up(data, config)
+    null = null_candidate(problem, config)
+    outputs = [null.predict_fixed(i, null.fit.shifts_s[i]) for i in range(len(problem.cases))]
+    residual = np.concatenate([problem.residual(i, y) for i, y in enumerate(outputs)])
+    if not errors:
+        return residual, None
+    f = scalar_errors if problem.scalar else series_errors
+    return residual, [f(c, y) for c, y in zip(problem.cases, outputs, strict=True)]
+
+
+def run_folder(folder: Path | str, config: LoopConfig | None = None) -> LoopResult:
+    """:func:`run_loop` on a data set folder (:func:`load_dataset`)."""
+    return run_loop(load_dataset(folder), config)
