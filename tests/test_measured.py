@@ -12,11 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headform.iso_mme import write_iso_mme
-from headform.measured import (
-    DataFormatError,
-    MeasuredTest,
-    TestConditions,
+from headform.params import DropConditions, InvalidParameterError, preset
+from headform_lab.iso_mme import write_iso_mme
+from headform_lab.measured import (
     contact_onset_s,
     from_model,
     noise_floor_g,
@@ -25,7 +23,7 @@ from headform.measured import (
     read_test,
     write_test,
 )
-from headform.params import DropConditions, InvalidParameterError, preset
+from headform_lab.records import DataFormatError, MeasuredTest, TestConditions
 
 DATA = Path(__file__).parent / "data"
 FS_HZ = 20_000.0

@@ -12,14 +12,14 @@ refit the base model's free skin constants, the viscoelastic branch of the skin:
   :data:`FLOW_EXPONENT_BOUNDS`,
 
 by ``scipy.optimize.least_squares`` on the peak and HIC36 of every reference test (the loop's
-scalar residual, :func:`headform.loop.base_fit` on :func:`scalar_summary`: log ratios over 1 %
-and 2 %). The recalibrated constants become the loop's base (``LoopConfig.base_params``) for
-the search of the data set, and the report records the calibration under
-``reference_calibration``: the constants before and after, which ended at a bound, and the
-loop's errors per reference test before and after.
+scalar residual, :func:`headform_lab.loop.driver.base_fit` on :func:`scalar_summary`: log
+ratios over 1 % and 2 %). The recalibrated constants become the loop's base
+(``LoopConfig.base_params``) for the search of the data set, and the report records the
+calibration under ``reference_calibration``: the constants before and after, which ended at a
+bound, and the loop's errors per reference test before and after.
 
 Why peak and HIC36, not the loop's time-series chi2: on the independent generator's data
-(:mod:`headform.independent`, a pulse longer than the FE model's) a fit of the chi2 trades the
+(:mod:`headform_lab.independent`, a pulse longer than the FE model's) a fit of the chi2 trades the
 peak for the pulse's width (adult 376/500/880 mm + child 376 mm: chi2 -41 %, peak error
 8.6 -> 14.4 %), and the effect-free control then asks for a gain of 1.10 or a drop height
 +60 mm; fitted on peak and HIC36 the control asks for nothing among gain, height and support
@@ -37,21 +37,15 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from headform.effects import effect, fast_cfc_filter
-from headform.loop import (
-    LoopConfig,
-    LoopResult,
-    ScalarDataset,
-    ScalarTest,
-    _jsonable,
-    _set_errors,
-    base_fit,
-    load_dataset,
-    run_loop,
-)
-from headform.measured import MeasuredTest
 from headform.metrics import hic
 from headform.params import RANGES, InvalidParameterError, preset
+from headform_lab.effects import effect, fast_cfc_filter
+from headform_lab.loop.config import LoopConfig
+from headform_lab.loop.dataset import ScalarDataset, ScalarTest, load_dataset
+from headform_lab.loop.driver import base_fit, run_loop
+from headform_lab.loop.errors import set_errors
+from headform_lab.loop.report import LoopResult, jsonable
+from headform_lab.records import MeasuredTest
 
 CALIBRATED = ("skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent")
 """The base model's free constants, refitted on the reference drops."""
@@ -175,13 +169,13 @@ def calibrate_base(
             {"name": n, "before": b, "after": a}
             for n, b, a in zip(names, errors_before, errors_after, strict=True)
         ],
-        "error_before": _set_errors(errors_before),
-        "error_after": _set_errors(errors_after),
+        "error_before": set_errors(errors_before),
+        "error_after": set_errors(errors_after),
         "evaluations": evaluations["count"],
         "optimizer": sol.message,
         "wall_s": time.perf_counter() - t0,
     }
-    return after_values, _jsonable(report)
+    return after_values, jsonable(report)
 
 
 def run_with_reference(
@@ -190,7 +184,7 @@ def run_with_reference(
     config: LoopConfig | None = None,
 ) -> LoopResult:
     """Calibrate the base on ``reference`` (:func:`calibrate_base`), then
-    :func:`headform.loop.run_loop` on ``data`` relative to it; the report gains
+    :func:`headform_lab.loop.driver.run_loop` on ``data`` relative to it; the report gains
     ``reference_calibration``."""
     config = (config or LoopConfig()).validate()
     values, calibration = calibrate_base(reference, config)
@@ -202,8 +196,8 @@ def run_with_reference(
 def run_folder_with_reference(
     folder: Path | str, reference_folder: Path | str, config: LoopConfig | None = None
 ) -> LoopResult:
-    """:func:`run_with_reference` on two data set folders (:func:`headform.loop.load_dataset`);
-    the report names the reference folder."""
+    """:func:`run_with_reference` on two data set folders
+    (:func:`headform_lab.loop.dataset.load_dataset`); the report names the reference folder."""
     result = run_with_reference(load_dataset(folder), load_dataset(reference_folder), config)
     result.report["reference_calibration"]["folder"] = str(reference_folder)
     return result
