@@ -22,6 +22,7 @@ from headform.element import (
     element_array,
     element_forces,
     hourglass_stiffness,
+    hourglass_vectors,
     reference_quantities,
 )
 from headform.material import FLOW_REFERENCE_STRESS_PA, uniaxial_nominal_stress_incompressible
@@ -48,9 +49,10 @@ class Elements:
     def __init__(self, nodes_m: np.ndarray, hexes: np.ndarray, hourglass_q: float = 0.0) -> None:
         self.nodes_m = nodes_m
         self.hexes = np.ascontiguousarray(hexes, dtype=np.int64)
-        self.bbar, self.vol0, self.gamma = reference_quantities(nodes_m, self.hexes)
+        self.bbar, self.vol0, self.hx = reference_quantities(nodes_m, self.hexes)
+        self.gamma = hourglass_vectors(self.bbar, self.hx)
         self.k_hg = hourglass_stiffness(self.bbar, self.vol0, MU, hourglass_q)
-        self.elem = element_array(self.bbar, self.gamma, self.vol0, self.k_hg)
+        self.elem = element_array(self.bbar, self.hx, self.vol0, self.k_hg)
         self.arg_names = list(inspect.signature(element_forces.py_func).parameters)
 
     def forces(
@@ -90,6 +92,28 @@ def test_unit_cube_reference_quantities() -> None:
     for nodes, axis in ((FACE_X1, 0), (FACE_X2, 1), (FACE_X3, 2)):
         normal = cube.bbar[0, nodes].sum(axis=0)
         np.testing.assert_allclose(normal, np.eye(3)[axis], atol=1e-15)
+
+
+def test_hourglass_forces_of_a_distorted_hex_are_the_gamma_form() -> None:
+    """The kernel forms the hourglass forces from h_k and hx_k (12 values per element), never
+    from gamma: on a hex with no parallel faces, moved by a rotation, a stretch and an
+    hourglass-rich displacement, its forces and energy equal the Flanagan-Belytschko form
+    f = -k sum_k gamma_k (gamma_k . x), E = k/2 sum_k |gamma_k . x|^2 (no material stiffness)."""
+    rng = np.random.default_rng(7)
+    nodes = UNIT_CUBE + 0.15 * rng.uniform(-1.0, 1.0, UNIT_CUBE.shape)
+    el = Elements(nodes, np.arange(8)[None, :], hourglass_q=0.1)
+    gamma = el.gamma[0]
+    # gamma is orthogonal to every linear field, which a plain base vector h_k is not here
+    np.testing.assert_allclose(gamma @ np.c_[np.ones(8), nodes], 0.0, atol=1e-14)
+    assert np.abs(HOURGLASS_BASE @ nodes).max() > 0.1
+    rotation = Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+    x = nodes @ (rotation @ np.diag([1.1, 0.9, 1.05])).T + 0.02 * rng.normal(size=nodes.shape)
+    f, w, e_hg, _, _ = el.forces(x, c10=0.0, c01=0.0, bulk=0.0)
+    assert w == 0.0
+    q = gamma @ x  # (4, 3)
+    k = el.k_hg[0]
+    assert e_hg == pytest.approx(0.5 * k * float((q * q).sum()), rel=1e-12)
+    np.testing.assert_allclose(f, -k * gamma.T @ q, rtol=1e-12, atol=1e-14 * np.abs(f).max())
 
 
 @pytest.mark.parametrize("stretch", [0.6, 0.85, 1.3, 2.0])

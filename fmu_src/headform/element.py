@@ -73,7 +73,8 @@ def shape_gradients_natural(xi: float, eta: float, zeta: float) -> np.ndarray:
 def reference_quantities(
     nodes_m: np.ndarray, hexes: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean gradients ``Bbar`` (ne, 8, 3), volumes ``V0`` (ne,), hourglass vectors (ne, 4, 8).
+    """Mean gradients ``Bbar`` (ne, 8, 3), volumes ``V0`` (ne,) and the hourglass base's moments
+    ``hx_k = sum_a h_k,a X_a`` of the reference coordinates (ne, 4, 3).
 
     ``Bbar`` and ``V0`` are integrated with the 2x2x2 Gauss rule, exact for trilinear geometry.
     Raises ValueError if an element has a non-positive Jacobian at a Gauss point.
@@ -97,8 +98,13 @@ def reference_quantities(
                 vol += det
     bbar /= vol[:, None, None]
     hx = np.einsum("ka,eai->eki", HOURGLASS_BASE, x)
-    gamma = HOURGLASS_BASE[None, :, :] - np.einsum("eki,ebi->ekb", hx, bbar)
-    return bbar, vol, gamma
+    return bbar, vol, hx
+
+
+def hourglass_vectors(bbar: np.ndarray, hx: np.ndarray) -> np.ndarray:
+    """Flanagan-Belytschko hourglass vectors ``gamma_k = h_k - Bbar hx_k`` (ne, 4, 8): the base
+    vectors made orthogonal to every linear field (the force kernel never forms them)."""
+    return HOURGLASS_BASE[None, :, :] - np.einsum("eki,ebi->ekb", hx, bbar)
 
 
 LANES = 64
@@ -115,41 +121,41 @@ took 10-25 % longer, measured on a loaded machine)."""
 # access of the vector loops is a constant offset from one base (LLVM then needs no run-time
 # alias checks, which it will not emit for this many rows).
 ROW_BBAR = 0  # 24 rows: Bbar_a,i at 3 a + i
-ROW_GAMMA = 24  # 32 rows: gamma_k,a at 8 k + a
-ROW_VOL0 = 56
-ROW_KHG = 57  # hourglass stiffness
-ROW_OVERSTRESS = 58  # 6 rows: h 00 11 22 01 12 02
-ROW_CBAR = 64  # 6 rows: Cbar of the previous step, same order
-ROW_PV = 70  # 9 rows: the branch's P of the previous step, row-major
-ROW_FPREV = 79  # 9 rows: F of the previous step, row-major
+ROW_HX = 24  # 12 rows: hx_k,i at 3 k + i
+ROW_VOL0 = 36
+ROW_KHG = 37  # hourglass stiffness
+ROW_OVERSTRESS = 38  # 6 rows: h 00 11 22 01 12 02
+ROW_CBAR = 44  # 6 rows: Cbar of the previous step, same order
+ROW_PV = 50  # 9 rows: the branch's P of the previous step, row-major
+ROW_FPREV = 59  # 9 rows: F of the previous step, row-major
 # scratch of one pass
-ROW_X = 88  # 24 rows: node positions x_a,i at 3 a + i
-ROW_GRAD = 112  # 9 rows: F, row-major
-ROW_TAU = 121  # 6 rows: Kirchhoff stress 00 11 22 01 12 02 (elastic, then plus the branch's)
-ROW_JAC = 127
-ROW_ENERGY = 128
-ROW_HOURGLASS = 129
-ROW_VISCOUS = 130
-ROW_DECAY = 131  # exp(-dt/tau) of the power-law branch, per element
-ROW_HALF_DECAY = 132  # exp(-dt/2tau)
-ROW_CUBE_ROOT = 133  # J^-1/3
-ROW_FORCE = 134  # 24 rows: element nodal forces at 3 a + i
-N_ROWS = 158
+ROW_X = 68  # 24 rows: node positions x_a,i at 3 a + i
+ROW_GRAD = 92  # 9 rows: F, row-major
+ROW_TAU = 101  # 6 rows: Kirchhoff stress 00 11 22 01 12 02 (elastic, then plus the branch's)
+ROW_JAC = 107
+ROW_ENERGY = 108
+ROW_HOURGLASS = 109
+ROW_VISCOUS = 110
+ROW_DECAY = 111  # exp(-dt/tau) of the power-law branch, per element
+ROW_HALF_DECAY = 112  # exp(-dt/2tau)
+ROW_CUBE_ROOT = 113  # J^-1/3
+ROW_FORCE = 114  # 24 rows: element nodal forces at 3 a + i
+N_ROWS = 138
 BLOCK = N_ROWS * ROW_STRIDE
 """Doubles per block."""
 
 
 def element_array(
-    bbar: np.ndarray, gamma: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
+    bbar: np.ndarray, hx: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
 ) -> np.ndarray:
-    """The force kernel's element array at rest: Bbar (ne, 8, 3), gamma (ne, 4, 8), V0 and the
+    """The force kernel's element array at rest: Bbar (ne, 8, 3), hx (ne, 4, 3), V0 and the
     hourglass stiffness per element, no overstress, Cbar = F = identity; flat, in blocks of
     LANES elements (padding lanes have V0 = k = 0 and get no force)."""
     ne = vol0.shape[0]
     n_blocks = -(-ne // LANES)
     rows = np.zeros((n_blocks * LANES, N_ROWS))
     rows[:ne, ROW_BBAR : ROW_BBAR + 24] = bbar.reshape(ne, 24)
-    rows[:ne, ROW_GAMMA : ROW_GAMMA + 32] = gamma.reshape(ne, 32)
+    rows[:ne, ROW_HX : ROW_HX + 12] = hx.reshape(ne, 12)
     rows[:ne, ROW_VOL0] = vol0
     rows[:ne, ROW_KHG] = k_hg
     rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
@@ -157,6 +163,16 @@ def element_array(
     blocks = np.zeros((n_blocks, N_ROWS, ROW_STRIDE))
     blocks[:, :, :LANES] = rows.reshape(n_blocks, LANES, N_ROWS).transpose(0, 2, 1)
     return blocks.ravel()
+
+
+def with_hourglass_stiffness(elem: np.ndarray, k_hg: np.ndarray) -> np.ndarray:
+    """A copy of the element array ``elem`` with the hourglass stiffness ``k_hg`` (ne,)."""
+    out = elem.copy()
+    blocks = out.reshape(-1, N_ROWS, ROW_STRIDE)
+    khg = np.zeros(blocks.shape[0] * LANES)
+    khg[: k_hg.shape[0]] = k_hg
+    blocks[:, ROW_KHG, :LANES] = khg.reshape(-1, LANES)
+    return out
 
 
 @nb.njit(cache=True, inline="always")
@@ -178,14 +194,6 @@ def _row9(b: np.ndarray, i: int, first: int) -> tuple:
 
 
 @nb.njit(cache=True, inline="always")
-def _gamma(b: np.ndarray, i: int, a: int) -> tuple[float, float, float, float]:
-    """Lane i of the four hourglass vectors' entries of node a."""
-    s = ROW_STRIDE
-    r = (ROW_GAMMA + a) * s + i
-    return b[r], b[r + 8 * s], b[r + 16 * s], b[r + 24 * s]
-
-
-@nb.njit(cache=True, inline="always")
 def _gradient_node(b: np.ndarray, i: int, a: int, g: tuple) -> tuple:
     """Add node a's x_a (x) Bbar_a to the element mean gradient (row-major 3x3)."""
     u0, u1, u2 = _row3(b, i, ROW_X + 3 * a)
@@ -198,29 +206,40 @@ def _gradient_node(b: np.ndarray, i: int, a: int, g: tuple) -> tuple:
 
 
 @nb.njit(cache=True, inline="always")
-def _hourglass_node(b: np.ndarray, i: int, a: int, q: tuple) -> tuple:
-    """Add node a's gamma_k,a x_a to the four hourglass displacements q_k (k-major, 3 each)."""
-    u0, u1, u2 = _row3(b, i, ROW_X + 3 * a)
-    h0, h1, h2, h3 = _gamma(b, i, a)
+def _hourglass_sums(b: np.ndarray, i: int, k: int) -> tuple[float, float, float, float]:
+    """Component k of the four base sums sum_a h_m,a x_a (m = 0..3: the modes xi eta, eta zeta,
+    xi zeta, xi eta zeta of HOURGLASS_BASE), from node-pair differences shared by the modes."""
+    s = ROW_STRIDE
+    r = (ROW_X + k) * s + i
+    x0, x1, x2, x3 = b[r], b[r + 3 * s], b[r + 6 * s], b[r + 9 * s]
+    x4, x5, x6, x7 = b[r + 12 * s], b[r + 15 * s], b[r + 18 * s], b[r + 21 * s]
+    d01 = x0 - x1
+    d32 = x3 - x2
+    d45 = x4 - x5
+    d76 = x7 - x6
     return (
-        q[0] + h0 * u0, q[1] + h0 * u1, q[2] + h0 * u2,
-        q[3] + h1 * u0, q[4] + h1 * u1, q[5] + h1 * u2,
-        q[6] + h2 * u0, q[7] + h2 * u1, q[8] + h2 * u2,
-        q[9] + h3 * u0, q[10] + h3 * u1, q[11] + h3 * u2,
-    )  # fmt: skip
+        (d01 - d32) + (d45 - d76),
+        (x0 + x1) - (x2 + x3) - (x4 + x5) + (x6 + x7),
+        (d01 + d32) - (d45 + d76),
+        (d45 - d76) - (d01 - d32),
+    )
 
 
 @nb.njit(cache=True, inline="always")
-def _force_node(b: np.ndarray, i: int, a: int, p: tuple, q: tuple) -> None:
-    """Node a's internal force V0 P Bbar_a + sum_k k gamma_k,a q_k (p holds V0 P, q holds k q)."""
+def _force_node(
+    b: np.ndarray, i: int, a: int, p: tuple, q: tuple, h0: float, h1: float, h2: float, h3: float
+) -> None:
+    """Node a's internal force (P' Bbar_a)_j + sum_k h_k,a kq_k,j, with p = V0 P - kq hx^T
+    (row-major) and q the scaled hourglass displacements kq (k-major, 3 each); h_k,a = +-1."""
     s = ROW_STRIDE
     b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
-    h0, h1, h2, h3 = _gamma(b, i, a)
     row = (ROW_FORCE + 3 * a) * s + i
-    b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9]
-    b[row + s] = p[3] * b0 + p[4] * b1 + p[5] * b2 + h0 * q[1] + h1 * q[4] + h2 * q[7] + h3 * q[10]
+    b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + (h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9])
+    b[row + s] = (
+        p[3] * b0 + p[4] * b1 + p[5] * b2 + (h0 * q[1] + h1 * q[4] + h2 * q[7] + h3 * q[10])
+    )
     b[row + 2 * s] = (
-        p[6] * b0 + p[7] * b1 + p[8] * b2 + h0 * q[2] + h1 * q[5] + h2 * q[8] + h3 * q[11]
+        p[6] * b0 + p[7] * b1 + p[8] * b2 + (h0 * q[2] + h1 * q[5] + h2 * q[8] + h3 * q[11])
     )
 
 
@@ -426,7 +445,6 @@ def _force_pass(b: np.ndarray) -> None:
     """The nodal forces of every lane from its stress and hourglass displacements, and the
     hourglass energy."""
     s = ROW_STRIDE
-    zero12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(LANES):
         g = _row9(b, i, ROW_GRAD)
         jac = b[ROW_JAC * s + i]
@@ -454,15 +472,30 @@ def _force_pass(b: np.ndarray) -> None:
             (t02 * i10 + t12 * i11 + t22 * i12) * v0,
             (t02 * i20 + t12 * i21 + t22 * i22) * v0,
         )
-        # hourglass "displacements" q_k = sum_a gamma_k,a x_a
-        q = _hourglass_node(b, i, 0, zero12)
-        q = _hourglass_node(b, i, 1, q)
-        q = _hourglass_node(b, i, 2, q)
-        q = _hourglass_node(b, i, 3, q)
-        q = _hourglass_node(b, i, 4, q)
-        q = _hourglass_node(b, i, 5, q)
-        q = _hourglass_node(b, i, 6, q)
-        q = _hourglass_node(b, i, 7, q)
+        # hourglass "displacements" q_k = sum_a gamma_k,a x_a = sum_a h_k,a x_a - F hx_k
+        ha0, hb0, hc0, hd0 = _hourglass_sums(b, i, 0)
+        ha1, hb1, hc1, hd1 = _hourglass_sums(b, i, 1)
+        ha2, hb2, hc2, hd2 = _hourglass_sums(b, i, 2)
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+        h = ROW_HX * s + i
+        x00, x01, x02 = b[h], b[h + s], b[h + 2 * s]
+        x10, x11, x12 = b[h + 3 * s], b[h + 4 * s], b[h + 5 * s]
+        x20, x21, x22 = b[h + 6 * s], b[h + 7 * s], b[h + 8 * s]
+        x30, x31, x32 = b[h + 9 * s], b[h + 10 * s], b[h + 11 * s]
+        q = (
+            ha0 - (f00 * x00 + f01 * x01 + f02 * x02),
+            ha1 - (f10 * x00 + f11 * x01 + f12 * x02),
+            ha2 - (f20 * x00 + f21 * x01 + f22 * x02),
+            hb0 - (f00 * x10 + f01 * x11 + f02 * x12),
+            hb1 - (f10 * x10 + f11 * x11 + f12 * x12),
+            hb2 - (f20 * x10 + f21 * x11 + f22 * x12),
+            hc0 - (f00 * x20 + f01 * x21 + f02 * x22),
+            hc1 - (f10 * x20 + f11 * x21 + f12 * x22),
+            hc2 - (f20 * x20 + f21 * x21 + f22 * x22),
+            hd0 - (f00 * x30 + f01 * x31 + f02 * x32),
+            hd1 - (f10 * x30 + f11 * x31 + f12 * x32),
+            hd2 - (f20 * x30 + f21 * x31 + f22 * x32),
+        )
         kh = b[ROW_KHG * s + i] * okf
         q2 = (
             q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] + q[4] * q[4] + q[5] * q[5]
@@ -474,14 +507,28 @@ def _force_pass(b: np.ndarray) -> None:
             kh * q[0], kh * q[1], kh * q[2], kh * q[3], kh * q[4], kh * q[5],
             kh * q[6], kh * q[7], kh * q[8], kh * q[9], kh * q[10], kh * q[11],
         )  # fmt: skip
-        _force_node(b, i, 0, p, kq)
-        _force_node(b, i, 1, p, kq)
-        _force_node(b, i, 2, p, kq)
-        _force_node(b, i, 3, p, kq)
-        _force_node(b, i, 4, p, kq)
-        _force_node(b, i, 5, p, kq)
-        _force_node(b, i, 6, p, kq)
-        _force_node(b, i, 7, p, kq)
+        # sum_k gamma_k,a kq_k = sum_k h_k,a kq_k - (sum_k kq_k hx_k^T) Bbar_a: the second part
+        # joins V0 P, so each node costs one 3x3 product and sums of +-kq
+        pg = (
+            p[0] - (kq[0] * x00 + kq[3] * x10 + kq[6] * x20 + kq[9] * x30),
+            p[1] - (kq[0] * x01 + kq[3] * x11 + kq[6] * x21 + kq[9] * x31),
+            p[2] - (kq[0] * x02 + kq[3] * x12 + kq[6] * x22 + kq[9] * x32),
+            p[3] - (kq[1] * x00 + kq[4] * x10 + kq[7] * x20 + kq[10] * x30),
+            p[4] - (kq[1] * x01 + kq[4] * x11 + kq[7] * x21 + kq[10] * x31),
+            p[5] - (kq[1] * x02 + kq[4] * x12 + kq[7] * x22 + kq[10] * x32),
+            p[6] - (kq[2] * x00 + kq[5] * x10 + kq[8] * x20 + kq[11] * x30),
+            p[7] - (kq[2] * x01 + kq[5] * x11 + kq[8] * x21 + kq[11] * x31),
+            p[8] - (kq[2] * x02 + kq[5] * x12 + kq[8] * x22 + kq[11] * x32),
+        )
+        # h_k,a of HOURGLASS_BASE, node by node
+        _force_node(b, i, 0, pg, kq, 1.0, 1.0, 1.0, -1.0)
+        _force_node(b, i, 1, pg, kq, -1.0, 1.0, -1.0, 1.0)
+        _force_node(b, i, 2, pg, kq, 1.0, -1.0, -1.0, -1.0)
+        _force_node(b, i, 3, pg, kq, -1.0, -1.0, 1.0, 1.0)
+        _force_node(b, i, 4, pg, kq, 1.0, -1.0, -1.0, 1.0)
+        _force_node(b, i, 5, pg, kq, -1.0, -1.0, 1.0, -1.0)
+        _force_node(b, i, 6, pg, kq, 1.0, 1.0, 1.0, 1.0)
+        _force_node(b, i, 7, pg, kq, -1.0, 1.0, -1.0, -1.0)
 
 
 @nb.njit(cache=True, fastmath=FAST, error_model="numpy")

@@ -19,7 +19,12 @@ import numpy as np
 
 from headform import integrator as itg
 from headform.contact import surface_points
-from headform.element import element_array, hourglass_stiffness, reference_quantities
+from headform.element import (
+    element_array,
+    hourglass_stiffness,
+    reference_quantities,
+    with_hourglass_stiffness,
+)
 from headform.material import dilatational_wave_speed_m_per_s
 from headform.mesh import SkinMesh, build_skin_mesh
 from headform.params import (
@@ -47,25 +52,29 @@ class SimulationError(RuntimeError):
     """The run cannot continue (inverted element or non-finite state)."""
 
 
+def smallest_element_length_m(mesh: SkinMesh, vol0: np.ndarray) -> float:
+    """The smallest element's length across its largest face: min over elements of V0 / A."""
+    x = mesh.nodes_m[mesh.hexes[:, HEX_FACES]]
+    diag = np.cross(x[..., 2, :] - x[..., 0, :], x[..., 3, :] - x[..., 1, :])
+    area = 0.5 * np.linalg.norm(diag, axis=-1).max(axis=1)
+    return float((vol0 / area).min())
+
+
 def stable_time_step_s(
     params: HeadformParams,
-    mesh: SkinMesh,
-    vol0: np.ndarray,
+    length_m: float,
     scale: float = 1.0,
     node_contact_omega2: float = 0.0,
 ) -> float:
     """Fixed explicit step: safety * 2 / omega_max, where omega_max^2 = (2 c / L_min)^2 (the
-    element transit time L_min / c with the instantaneous modulus) plus the largest k / m of a
-    node's penalty contact springs (``node_contact_omega2``, 0 for the kinematic wall)."""
-    x = mesh.nodes_m[mesh.hexes[:, HEX_FACES]]
-    diag = np.cross(x[..., 2, :] - x[..., 0, :], x[..., 3, :] - x[..., 1, :])
-    area = 0.5 * np.linalg.norm(diag, axis=-1).max(axis=1)
-    length = float((vol0 / area).min())
+    element transit time L_min / c with the instantaneous modulus, ``length_m`` =
+    :func:`smallest_element_length_m`) plus the largest k / m of a node's penalty contact springs
+    (``node_contact_omega2``, 0 for the kinematic wall)."""
     c = dilatational_wave_speed_m_per_s(
         params.skin_c10_pa + 0.5 * params.skin_relaxation_modulus_pa, params.skin_c01_pa,
         params.skin_bulk_modulus_pa, params.skin_density_kg_per_m3,
     )  # fmt: skip
-    omega_max = math.sqrt((2.0 * c / length) ** 2 + node_contact_omega2)
+    omega_max = math.sqrt((2.0 * c / length_m) ** 2 + node_contact_omega2)
     return TIME_STEP_SAFETY * 2.0 / omega_max * scale
 
 
@@ -77,13 +86,49 @@ def skin_discretisation(
     divisions: int | None = None,
     layers: int | None = None,
 ) -> tuple[SkinMesh, np.ndarray, np.ndarray, np.ndarray]:
-    """The skin mesh and its element reference quantities (Bbar, V0, hourglass vectors), cached
+    """The skin mesh and its element reference quantities (Bbar, V0, hourglass moments hx), cached
     per geometry (sweeps and batch runs reuse them; the arrays are read-only)."""
     mesh = build_skin_mesh(inner_radius_m, outer_radius_m, level, divisions, layers)
     arrays = (mesh.nodes_m, mesh.hexes, *reference_quantities(mesh.nodes_m, mesh.hexes))
     for a in arrays:
         a.flags.writeable = False
     return (mesh, *arrays[2:])
+
+
+@dataclass(frozen=True)
+class MeshSetup:
+    """What a simulation's set-up derives from the skin's geometry alone."""
+
+    mesh: SkinMesh
+    bbar: np.ndarray
+    vol0: np.ndarray
+    length_m: float
+    """:func:`smallest_element_length_m`."""
+    elem: np.ndarray
+    """The element array at rest with no hourglass stiffness (:func:`element_array`)."""
+    surface: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    """The outer faces' contact points (:func:`headform.contact.surface_points`; writeable,
+    as the kernels are compiled for, and never written)."""
+
+
+@functools.lru_cache(maxsize=16)
+def mesh_setup(
+    inner_radius_m: float,
+    outer_radius_m: float,
+    level: int,
+    divisions: int | None = None,
+    layers: int | None = None,
+) -> MeshSetup:
+    """The geometry-only part of a simulation's set-up, cached per geometry (a drop's set-up
+    took 7 ms, 4.5 of them for these)."""
+    mesh, bbar, vol0, hx = skin_discretisation(
+        inner_radius_m, outer_radius_m, level, divisions, layers
+    )
+    outer = mesh.outer_nodes
+    surface = surface_points(mesh.nodes_m[outer], mesh.quads, outer, outer_radius_m)
+    elem = element_array(bbar, hx, vol0, np.zeros_like(vol0))
+    elem.flags.writeable = False
+    return MeshSetup(mesh, bbar, vol0, smallest_element_length_m(mesh, vol0), elem, surface)
 
 
 @dataclass(frozen=True)
@@ -173,9 +218,8 @@ class Simulation:
         p = self.params
         core_r = 0.5 * p.core_diameter_m
         divisions, layers = p.mesh_divisions or None, p.mesh_layers or None
-        mesh, bbar, vol0, gamma = skin_discretisation(
-            core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers
-        )
+        geometry = mesh_setup(core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers)
+        mesh, bbar, vol0 = geometry.mesh, geometry.bbar, geometry.vol0
         self.mesh = mesh
         mass = np.zeros(mesh.n_nodes)
         np.add.at(mass, mesh.hexes.ravel(), np.repeat(p.skin_density_kg_per_m3 * vol0 / 8.0, 8))
@@ -186,21 +230,17 @@ class Simulation:
         layer_h = 0.5 * (0.5 * p.diameter_m - core_r)
         shear = p.skin_shear_modulus_pa
         outer = mesh.outer_nodes
-        pt_nodes, pt_weights, pt_offset, areas = surface_points(
-            mesh.nodes_m[outer], mesh.quads, outer, 0.5 * p.diameter_m
-        )
         penalty = p.contact_stiffness_factor > 0.0
-        if not penalty:
-            pt_nodes, pt_weights, pt_offset, areas = (
-                a[:0] for a in (pt_nodes, pt_weights, pt_offset, areas)
-            )
+        pt_nodes, pt_weights, pt_offset, areas = (
+            a if penalty else a[:0] for a in geometry.surface
+        )
         k_contact = (
             p.contact_stiffness_factor * (p.skin_bulk_modulus_pa + 4.0 / 3.0 * shear) * areas
         ) / layer_h
         node_k = np.zeros(mesh.n_nodes)
         np.add.at(node_k, pt_nodes.ravel(), (pt_weights * k_contact[:, None]).ravel())
         self.dt_s = stable_time_step_s(
-            p, mesh, vol0, time_step_scale, float((node_k / mass).max())
+            p, geometry.length_m, time_step_scale, float((node_k / mass).max())
         )
         k_max = 0.25 * p.support_mass_kg / self.dt_s**2
         if p.support_stiffness_n_per_m > k_max:
@@ -234,8 +274,8 @@ class Simulation:
             "v": np.ascontiguousarray(v),
             "f": np.zeros_like(x),
             "f_tan": np.zeros((pt_nodes.shape[0], 2)),
-            "elem": element_array(
-                bbar, gamma, vol0, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
+            "elem": with_hourglass_stiffness(
+                geometry.elem, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
             ),
             "rb_pos": rb_pos,
             "rb_vel": v_lin.copy(),
