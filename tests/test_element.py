@@ -24,6 +24,8 @@ from headform.element import (
     hourglass_stiffness,
     hourglass_vectors,
     reference_quantities,
+    vector_exp,
+    vector_log,
 )
 from headform.material import FLOW_REFERENCE_STRESS_PA, uniaxial_nominal_stress_incompressible
 from headform.mesh import build_skin_mesh
@@ -429,3 +431,19 @@ def test_power_law_branch_steady_overstress_grows_as_rate_to_the_one_over_m(m: f
         stresses.append(stress)
     # measured within 0.2 %
     assert stresses[1] / stresses[0] == pytest.approx(10.0 ** (1.0 / m), rel=5e-3)
+
+
+def test_vector_log_and_exp_match_the_library() -> None:
+    """The power-law decay's own ln and exp (no library calls, so that its lane loop vectorises)
+    agree with math.log and math.exp to 3 ulp: over the whole range of a normal overstress
+    ratio, and near 1, where the log is small and its ulp tiny."""
+    rng = np.random.default_rng(3)
+    for y in np.concatenate(
+        [np.exp(rng.uniform(-700.0, 700.0, 2000)), rng.uniform(0.5, 2.0, 2000)]
+    ):
+        exact = math.log(y)
+        assert abs(vector_log(y) - exact) <= 3.0 * math.ulp(exact)
+    for x in np.concatenate([rng.uniform(-700.0, 700.0, 2000), rng.uniform(-1.0, 1.0, 2000)]):
+        exact = math.exp(x)
+        assert abs(vector_exp(x) - exact) <= 3.0 * math.ulp(exact)
+    assert vector_log(1.0) == 0.0 and vector_exp(0.0) == 1.0

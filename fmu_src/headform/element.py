@@ -24,6 +24,9 @@ import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core.extending import intrinsic
 
 from headform.material import (
     FLOW_REFERENCE_STRESS_PA,
@@ -321,22 +324,105 @@ def _elastic_pass(b: np.ndarray, c10: float, c01: float, bulk: float) -> None:
         b[ROW_ENERGY * s + i] = b[ROW_VOL0 * s + i] * okf * wd
 
 
+@intrinsic
+def _float_bits(typingctx, x):  # noqa: ANN001, ANN202 (numba's intrinsic protocol)
+    """The IEEE bits of a float64 as an int64 (an LLVM bitcast, which vectorises)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _bits_float(typingctx, n):  # noqa: ANN001, ANN202
+    """The float64 of the IEEE bits n (int64)."""
+    if n != types.int64:
+        return None
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+LN2_HI = 6.93147180369123816490e-01
+"""ln 2 to 32 bits (Cody-Waite split: k LN2_HI is exact for |k| < 2^20)."""
+LN2_LO = 1.90821492927058770002e-10
+"""ln 2 - LN2_HI."""
+MANTISSA_MASK = (1 << 52) - 1
+EXPONENT_ONE = 1023 << 52
+
+
+@nb.njit(cache=True, inline="always")
+def vector_log(y: float) -> float:
+    """ln y for a normal y > 0, with no library call, so that a lane loop calling it vectorises:
+    y = 2^e m with m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s), s = (m - 1) / (m + 1), by its
+    series to s^23 (|s| <= 0.172: truncation below 1e-17). Within 2 ulp of ``math.log``."""
+    bits = _float_bits(y)
+    m = _bits_float((bits & MANTISSA_MASK) | EXPONENT_ONE)
+    e = float((bits >> 52) - 1023)
+    big = m > 1.4142135623730951
+    m = 0.5 * m if big else m
+    e = e + 1.0 if big else e
+    s = (m - 1.0) / (m + 1.0)
+    z = s * s
+    series = 1.0 / 21.0 + z * (1.0 / 23.0)
+    series = 1.0 / 19.0 + z * series
+    series = 1.0 / 17.0 + z * series
+    series = 1.0 / 15.0 + z * series
+    series = 1.0 / 13.0 + z * series
+    series = 1.0 / 11.0 + z * series
+    series = 1.0 / 9.0 + z * series
+    series = 1.0 / 7.0 + z * series
+    series = 1.0 / 5.0 + z * series
+    series = 1.0 / 3.0 + z * series
+    return e * LN2_HI + (e * LN2_LO + 2.0 * s * (1.0 + z * series))
+
+
+@nb.njit(cache=True, inline="always")
+def vector_exp(x: float) -> float:
+    """e^x for |x| <= 700 (clamped there), with no library call: x = k ln 2 + r with |r| <=
+    ln 2 / 2, e^r by its Taylor series to r^13 (truncation below 2e-16), times 2^k built from
+    its bits. Within 2 ulp of ``math.exp``."""
+    x = min(max(x, -700.0), 700.0)
+    k = math.floor(x * 1.4426950408889634 + 0.5)
+    kf = float(k)
+    r = (x - kf * LN2_HI) - kf * LN2_LO
+    p = 1.0 / 479001600.0 + r * (1.0 / 6227020800.0)
+    p = 1.0 / 39916800.0 + r * p
+    p = 1.0 / 3628800.0 + r * p
+    p = 1.0 / 362880.0 + r * p
+    p = 1.0 / 40320.0 + r * p
+    p = 1.0 / 5040.0 + r * p
+    p = 1.0 / 720.0 + r * p
+    p = 1.0 / 120.0 + r * p
+    p = 1.0 / 24.0 + r * p
+    p = 1.0 / 6.0 + r * p
+    p = 0.5 + r * p
+    p = 1.0 + r * (1.0 + r * p)
+    return p * _bits_float((k + 1023) << 52)
+
+
 @nb.njit(cache=True, inline="always")
 def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) -> None:
     """exp(-dt/tau) and exp(-dt/2tau) of every lane, with the power-law relaxation time of the
     previous step's overstress: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1). (A loop of
-    its own: its library calls keep it scalar, and they would keep the branch's loop scalar.)"""
+    its own: it is long, with long dependency chains; with math.exp and math.log it took 40 us
+    of a 250 us pass.)"""
     s = ROW_STRIDE
     scale2 = 1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA)
+    half_m1 = 0.5 * (flow_exponent - 1.0)
     for i in range(LANES):
         s2 = 0.0
         for k in range(6):
             h = b[(ROW_OVERSTRESS + k) * s + i]
             s2 += h * h if k < 3 else 2.0 * h * h
-        e_decay = 1.0
-        if s2 > 0.0:
-            rate = dt_over_tau * math.exp(0.5 * (flow_exponent - 1.0) * math.log(s2 * scale2))
-            e_decay = math.exp(-rate)
+        loaded = s2 > 0.0
+        rate = dt_over_tau * vector_exp(half_m1 * vector_log(s2 * scale2 if loaded else 1.0))
+        e_decay = vector_exp(-rate) if loaded else 1.0
         b[ROW_DECAY * s + i] = e_decay
         b[ROW_HALF_DECAY * s + i] = math.sqrt(e_decay)
 

@@ -231,9 +231,7 @@ class Simulation:
         shear = p.skin_shear_modulus_pa
         outer = mesh.outer_nodes
         penalty = p.contact_stiffness_factor > 0.0
-        pt_nodes, pt_weights, pt_offset, areas = (
-            a if penalty else a[:0] for a in geometry.surface
-        )
+        pt_nodes, pt_weights, pt_offset, areas = (a if penalty else a[:0] for a in geometry.surface)
         k_contact = (
             p.contact_stiffness_factor * (p.skin_bulk_modulus_pa + 4.0 / 3.0 * shear) * areas
         ) / layer_h
