@@ -7,8 +7,13 @@ returns the same figures as a dict.
   compiles every kernel (first drop minus second drop), the second loads them from that cache.
 * drop: ``simulate_drop`` of the adult 376 mm certification drop after JIT, median of N; the
   solver part (``DropResult.wall_s``: set-up and stepping) and the whole call (plus CFC filter
-  and HIC). The same drop with the power-law branch (``POWER_LAW``, m = 1.6: its decay costs
-  library calls per element) and on the seed's mesh, interleaved.
+  and HIC). The same drop with the power-law branch of m = 1.6 (``POWER_LAW``; the default's
+  m = 1.69 takes the same path) and on the seed's mesh, interleaved.
+* profile: where a default drop's time goes: the set-up (``Simulation()``), the stepping (one
+  ``step`` call for all of the drop's steps), the element kernel alone on the drop's own
+  states one after another (the sum of each pass's minimum; the rest of the stepping is
+  contact, rigid body and the nodes' update), and the scoring (``impact_metrics``: CFC filter,
+  HIC); minima of N.
 * force pass: ``element_forces`` alone on the default mesh, deformed as at the peak of the drop,
   with the calibrated viscoelastic branch and without it. One integration point per element,
   so ns per element = ns per integration point.
@@ -37,9 +42,11 @@ import time
 from pathlib import Path
 
 import numba
+import numpy as np
 
 from headform import element as element_module
 from headform import integrator as itg
+from headform.metrics import impact_metrics
 from headform.params import DropConditions, preset
 from headform.solver import Simulation, simulate_drop
 
@@ -124,6 +131,51 @@ def drop_times(repeats: int) -> dict[str, float]:
         "peak_g": result.peak_g,
         "power_law_peak_g": power_law.peak_g,
         "n_elements": result.n_elements,
+    }
+
+
+def drop_profile(repeats: int) -> dict[str, float]:
+    """Set-up, stepping, element kernel and scoring of the default drop (see the module doc)."""
+    params = preset("adult")
+    conditions = DropConditions(drop_height_m=0.376)
+    result = simulate_drop(params, conditions)
+    n_steps = len(result.time_s)
+    sim = Simulation(params, conditions)
+    states = []
+    for _ in range(n_steps):
+        states.append((sim._a["x"].copy(), sim._a["elem"].copy()))
+        sim.step(1)
+    args = _kernel_arguments(sim, None)
+    names = list(inspect.signature(element_module.element_forces.py_func).parameters)
+    i_x, work = names.index("x"), args[names.index("elem")]
+    setup, stepping, scoring = [], [], []
+    kernel = np.full(n_steps, np.inf)
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fresh = Simulation(params, conditions)
+        setup.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        fresh.step(n_steps)
+        stepping.append(time.perf_counter() - start)
+        for k, (x, elem) in enumerate(states):
+            # into one work array: a fresh copy per pass costs page faults and TLB misses
+            np.copyto(work, elem)
+            args[i_x] = x
+            start = time.perf_counter()
+            element_module.element_forces(*args)
+            kernel[k] = min(kernel[k], time.perf_counter() - start)
+        h = fresh.history
+        start = time.perf_counter()
+        impact_metrics(h[:, itg.H_TIME], h[:, itg.H_AX : itg.H_AZ + 1])
+        scoring.append(time.perf_counter() - start)
+    kernel_s = float(kernel.sum())
+    return {
+        "profile_setup_ms": min(setup) * 1e3,
+        "profile_stepping_ms": min(stepping) * 1e3,
+        "profile_kernel_ms": kernel_s * 1e3,
+        "profile_rest_of_steps_ms": (min(stepping) - kernel_s) * 1e3,
+        "profile_scoring_ms": min(scoring) * 1e3,
+        "profile_kernel_per_pass_us": kernel_s / n_steps * 1e6,
     }
 
 
@@ -290,6 +342,7 @@ def run(repeats: int = 10) -> dict[str, float]:
     figures: dict[str, float] = {}
     figures.update(compile_times())
     figures.update(drop_times(repeats))
+    figures.update(drop_profile(max(3, repeats // 2)))
     figures.update(force_pass_times())
     figures.update(vector_instructions())
     flops = flop_counts()
@@ -328,6 +381,12 @@ def main() -> None:
         ("  ratio power law / seed", figures["power_law_drop_over_seed"], "x"),
         ("adult 376 mm drop, with CFC + HIC", figures["drop_total_s"] * 1e3, "ms"),
         ("steps per drop", figures["drop_steps"], ""),
+        ("profile (minima): set-up", figures["profile_setup_ms"], "ms"),
+        ("  stepping", figures["profile_stepping_ms"], "ms"),
+        ("  of it the element kernel", figures["profile_kernel_ms"], "ms"),
+        ("  of it contact, rigid body, node update", figures["profile_rest_of_steps_ms"], "ms"),
+        ("  scoring (CFC filter, HIC)", figures["profile_scoring_ms"], "ms"),
+        ("  kernel per pass, over the drop", figures["profile_kernel_per_pass_us"], "us"),
         ("time per step", figures["step_us"], "us"),
         ("  power-law branch", figures["power_law_step_us"], "us"),
         ("force pass, viscoelastic (default mesh)", figures["force_pass_viscoelastic_us"], "us"),
