@@ -21,7 +21,6 @@ from headform.element import (
     NATURAL_COORDS,
     element_array,
     element_forces,
-    gather_index,
     hourglass_stiffness,
     hourglass_vectors,
     reference_quantities,
@@ -56,7 +55,6 @@ class Elements:
         self.gamma = hourglass_vectors(self.bbar, self.hx)
         self.k_hg = hourglass_stiffness(self.bbar, self.vol0, MU, hourglass_q)
         self.elem = element_array(self.bbar, self.hx, self.vol0, self.k_hg)
-        self.gather = gather_index(self.hexes)
         self.arg_names = list(inspect.signature(element_forces.py_func).parameters)
 
     def forces(
@@ -77,7 +75,7 @@ class Elements:
             "x": x, "conn": self.hexes, "elem": self.elem,
             "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
             "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
-            "gather": self.gather, "f": f,
+            "f": f,
         }  # fmt: skip
         w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
         return f, w, e_hg, w_visc, j_min

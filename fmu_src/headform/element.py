@@ -178,16 +178,6 @@ def with_hourglass_stiffness(elem: np.ndarray, k_hg: np.ndarray) -> np.ndarray:
     return out
 
 
-def gather_index(hexes: np.ndarray) -> np.ndarray:
-    """The elements' node ids by block, node and lane (n_blocks, 8, LANES), for the kernel's
-    gather; padding lanes read node 0 (they have no volume and no force)."""
-    ne = hexes.shape[0]
-    n_blocks = -(-ne // LANES)
-    ids = np.zeros((n_blocks * LANES, 8), dtype=np.int64)
-    ids[:ne] = hexes
-    return np.ascontiguousarray(ids.reshape(n_blocks, LANES, 8).transpose(0, 2, 1))
-
-
 @nb.njit(cache=True, inline="always")
 def _row3(b: np.ndarray, i: int, first: int) -> tuple[float, float, float]:
     """Lane i of rows first, first + 1, first + 2 of a block (a node's x or Bbar)."""
@@ -640,18 +630,17 @@ def element_forces(
     half_decay: float,
     flow_exponent: float,
     dt_over_tau: float,
-    gather: np.ndarray,
     f: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
 
     ``elem`` is the elements' array (:func:`element_array`, kept between steps: it carries the
     branch's state). Per block of LANES elements: gather the node positions into ``elem``
-    (scalar, ``gather`` = :func:`gather_index`); loops over the lanes with no data-dependent
-    control flow, which LLVM vectorises: the deformation gradient and the elastic stress, the
-    power-law decay, the viscoelastic branch, the nodal forces; scatter the element forces
-    (scalar). Separate loops rather than one: the long body of one loop left the core idle on
-    its dependency chains, and its many rows missed the L1 cache (measured 10-12 % slower). The
+    (scalar); loops over the lanes with no data-dependent control flow, which LLVM vectorises:
+    the deformation gradient and the elastic stress, the power-law decay (scalar: library
+    calls), the viscoelastic branch, the nodal forces; scatter the element forces (scalar).
+    Separate loops rather than one: the long body of one loop left the core idle on its
+    dependency chains, and its many rows missed the L1 cache (measured 10-12 % slower). The
     energies are summed in element order.
 
     The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
@@ -676,13 +665,11 @@ def element_forces(
     for blk in range((ne + LANES - 1) // LANES):
         b = elem[blk * BLOCK : (blk + 1) * BLOCK]
         first = blk * LANES
-        for a in range(8):
-            r = (ROW_X + 3 * a) * s
-            for i in range(LANES):
-                n = gather[blk, a, i]
-                b[r + i] = x[n, 0]
-                b[r + s + i] = x[n, 1]
-                b[r + 2 * s + i] = x[n, 2]
+        for e in range(first, min(first + LANES, ne)):
+            for a in range(8):
+                n = conn[e, a]
+                for k in range(3):
+                    b[(ROW_X + 3 * a + k) * s + e - first] = x[n, k]
         _elastic_pass(b, c10, c01, bulk)
         if visc:
             if power_law:

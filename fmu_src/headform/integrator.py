@@ -62,7 +62,6 @@ def run_steps(
     f_tan: np.ndarray,
     wall_nodes: np.ndarray,
     conn: np.ndarray,
-    gather: np.ndarray,
     elem: np.ndarray,
     material: np.ndarray,
     rb_pos: np.ndarray,
@@ -83,8 +82,7 @@ def run_steps(
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
     ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m).
-    ``rb_param`` = (mass, g, dt, support k, c, mass). ``gather``: the element kernel's node
-    ids by block (:func:`headform.element.gather_index`). Contact is the penalty of the points
+    ``rb_param`` = (mass, g, dt, support k, c, mass). Contact is the penalty of the points
     ``pt_nodes`` and the kinematic rigid wall of ``wall_nodes`` (one of the two is empty).
     Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
@@ -135,7 +133,6 @@ def run_steps(
             half_decay,
             flow_exponent,
             dt_over_tau,
-            gather,
             f,
         )
         if j_min < acc[A_JMIN]:

@@ -21,7 +21,6 @@ from headform import integrator as itg
 from headform.contact import surface_points
 from headform.element import (
     element_array,
-    gather_index,
     hourglass_stiffness,
     reference_quantities,
     with_hourglass_stiffness,
@@ -110,9 +109,6 @@ class MeshSetup:
     surface: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     """The outer faces' contact points (:func:`headform.contact.surface_points`; writeable,
     as the kernels are compiled for, and never written)."""
-    gather: np.ndarray
-    """The element kernel's node ids by block (:func:`headform.element.gather_index`)."""
-
 
 
 @functools.lru_cache(maxsize=16)
@@ -131,12 +127,8 @@ def mesh_setup(
     outer = mesh.outer_nodes
     surface = surface_points(mesh.nodes_m[outer], mesh.quads, outer, outer_radius_m)
     elem = element_array(bbar, hx, vol0, np.zeros_like(vol0))
-    gather = gather_index(mesh.hexes)
-    for a in (elem, gather):
-        a.flags.writeable = False
-    return MeshSetup(
-        mesh, bbar, vol0, smallest_element_length_m(mesh, vol0), elem, surface, gather
-    )
+    elem.flags.writeable = False
+    return MeshSetup(mesh, bbar, vol0, smallest_element_length_m(mesh, vol0), elem, surface)
 
 
 @dataclass(frozen=True)
@@ -303,7 +295,6 @@ class Simulation:
             "k_contact": k_contact,
             "wall_nodes": np.asarray(outer[:0] if penalty else outer, dtype=np.int64),
             "conn": mesh.hexes,
-            "gather": geometry.gather,
             "material": np.array(
                 [
                     p.skin_c10_pa,
@@ -362,7 +353,7 @@ class Simulation:
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
             c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], c["conn"], c["gather"], a["elem"], c["material"],
+            c["wall_nodes"], c["conn"], a["elem"], c["material"],
             a["rb_pos"], a["rb_vel"], a["rb_q"],
             a["rb_mom"], c["rb_inertia"], c["rb_inv_inertia"], c["rb_param"], c["accel_r"],
             c["centre_r"], a["acc"], a["hist"], *self._scratch,
