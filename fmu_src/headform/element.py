@@ -15,7 +15,10 @@ stabilised by Flanagan-Belytschko stiffness control in total-Lagrangian form: th
 carry an energy ``E_hg = 1/2 k sum_alpha |q_alpha|^2``, which is invariant under rigid motion and
 conservative, so it enters the energy balance exactly. ``k = Q mu V0 sum_a |Bbar_a|^2`` with the
 hourglass coefficient Q (default 0.015) and the initial shear modulus mu (hourglass modes are
-isochoric bending modes; scaling with the bulk modulus would lock them).
+isochoric bending modes; scaling with the bulk modulus would lock them). The kernel never forms
+``gamma_alpha = h_alpha - Bbar hx_alpha`` (``h`` the +-1 base vectors, ``hx_alpha = sum_a
+h_alpha,a X_a``): it takes ``q_alpha = sum_a h_alpha,a x_a - F hx_alpha`` and adds the part of the
+hourglass force that is linear in ``Bbar`` to ``V0 P``, 12 values per element instead of 32.
 """
 
 from __future__ import annotations
@@ -637,8 +640,10 @@ def element_forces(
     ``elem`` is the elements' array (:func:`element_array`, kept between steps: it carries the
     branch's state). Per block of LANES elements: gather the node positions into ``elem``
     (scalar); loops over the lanes with no data-dependent control flow, which LLVM vectorises:
-    the deformation gradient and the elastic stress, the power-law decay (scalar: library
-    calls), the viscoelastic branch, the nodal forces; scatter the element forces (scalar).
+    the deformation gradient and the elastic stress, the power-law decay (its own ln and exp,
+    :func:`vector_log`, :func:`vector_exp`), the viscoelastic branch, the nodal forces (the
+    hourglass part from the base vectors and hx, never gamma); scatter the element forces
+    (scalar).
     Separate loops rather than one: the long body of one loop left the core idle on its
     dependency chains, and its many rows missed the L1 cache (measured 10-12 % slower). The
     energies are summed in element order.
