@@ -284,6 +284,13 @@ class Effect:
     quiet segments (a zero offset shows there directly). ``declared_choice`` (discrete effects):
     the choice that reproduces a test as declared, which the fit does not try when it is the
     same for every test.
+
+    ``setup_effect``: the effect belongs to a test set-up (the support, the drop rig, the
+    release), so it may apply to the tests of one declared set-up only; ``setup`` (None: every
+    test) is the set-up such an effect is restricted to (:func:`effect` of ``NAME@SETUP``).
+    ``recalibrates_base``: the effect changes only base-model constants that the loop's
+    recalibration candidate (:data:`RECALIBRATION`) refits, so it is not asked to beat that
+    recalibration. ``components``: the effects of a joint effect (:data:`JOINT_EFFECTS`).
     """
 
     name: str
@@ -298,6 +305,10 @@ class Effect:
     solver_parameters: tuple[str, ...] = ()
     starts_u: tuple[tuple[float, ...], ...] = ()
     starts_at_quiet_level: bool = False
+    setup_effect: bool = False
+    setup: str | None = None
+    recalibrates_base: bool = False
+    components: tuple[Effect, ...] = field(default=(), repr=False, compare=False)
     declared_choice: Callable[[TestConditions], str] | None = field(
         default=None, repr=False, compare=False
     )
@@ -311,6 +322,36 @@ class Effect:
     @property
     def is_model(self) -> bool:
         return self.kind == "model"
+
+    def applies_to(self, conditions: TestConditions) -> bool:
+        """Whether the effect acts on a test of these conditions (its set-up, if restricted)."""
+        return self.setup is None or conditions.setup == self.setup
+
+    @property
+    def model_part(self) -> tuple[Effect, tuple[int, ...]]:
+        """(the model effect whose simulations a fit needs, the indices of its coordinates in
+        this effect's): the effect itself, or the model component of a joint effect with a
+        measurement component."""
+        if not self.is_model:
+            raise TypeError(f"effect {self.name!r} is a measurement effect")
+        if all(c.is_model for c in self.components):
+            return self, tuple(range(self.n_parameters))
+        start = 0
+        for c in self.components:
+            if c.is_model:
+                return c, tuple(range(start, start + c.n_parameters))
+            start += c.n_parameters
+        raise TypeError(f"effect {self.name!r} has no model component")
+
+    def chain_part(self, u: np.ndarray) -> ChainSettings | None:
+        """The measurement chain of a joint effect's measurement component at ``u`` (None for
+        an effect without one)."""
+        start = 0
+        for c in self.components:
+            if not c.is_model:
+                return c.chain(c.values(u[start : start + c.n_parameters]))
+            start += c.n_parameters
+        return None
 
     def values(self, u: np.ndarray | tuple[float, ...]) -> dict[str, float | str]:
         """Physical parameter values at unit coordinates ``u`` (a choice index for discrete)."""
@@ -382,6 +423,32 @@ def _quadratic_design(k: int) -> tuple[tuple[float, ...], ...]:
     if k == 1:
         return ((0.0,), (-1.0,), (1.0,))
     return ((0.0, 0.0), (-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0), (1.0, 1.0))
+
+
+def _joint_design(designs: list[tuple[tuple[float, ...], ...]]) -> tuple[tuple[float, ...], ...]:
+    """Points that determine a full quadratic over the coordinates of several designs: the
+    centre (each design's first point), the two other levels of each coordinate in its own
+    design, and one point per pair of coordinates at both their highest levels (1 + 2k +
+    k(k-1)/2 points, the number of a quadratic's terms). Where the designs share points, the
+    simulations are shared (cached)."""
+    centre = [v for d in designs for v in d[0]]
+    levels = []
+    for d in designs:
+        for j in range(len(d[0])):
+            values = sorted({p[j] for p in d} - {d[0][j]})
+            if len(values) != 2:
+                raise ValueError("each coordinate needs two levels besides its centre")
+            levels.append(values)
+    points = [tuple(centre)]
+    for j, values in enumerate(levels):
+        for v in values:
+            points.append(tuple(v if m == j else c for m, c in enumerate(centre)))
+    for j in range(len(centre)):
+        for m in range(j + 1, len(centre)):
+            point = list(centre)
+            point[j], point[m] = levels[j][1], levels[m][1]
+            points.append(tuple(point))
+    return tuple(points)
 
 
 def _visco(p: HeadformParams, c: DropConditions, v: dict) -> tuple[HeadformParams, DropConditions]:
@@ -476,6 +543,7 @@ EFFECTS: dict[str, Effect] = {
             bounds_u=((-1.0, 1.0), (-1.0, 1.0)),
             design=_quadratic_design(2),
             solver_parameters=("skin_relaxation_modulus_pa", "skin_relaxation_time_s"),
+            recalibrates_base=True,
             model_apply=_visco,
         ),
         Effect(
@@ -504,6 +572,7 @@ EFFECTS: dict[str, Effect] = {
             bounds_u=((0.0, 2.0),),
             design=((0.0,), (1.0,), (2.0,)),
             solver_parameters=("support_stiffness_n_per_m", "support_mass_kg"),
+            setup_effect=True,
             model_apply=_support,
         ),
         Effect(
@@ -530,6 +599,7 @@ EFFECTS: dict[str, Effect] = {
             bounds_u=((-1.0, 1.0),),
             design=_quadratic_design(1),
             solver_parameters=(),
+            setup_effect=True,
             model_apply=_height,
         ),
         Effect(
@@ -547,6 +617,7 @@ EFFECTS: dict[str, Effect] = {
             bounds_u=((-1.0, 1.0), (-1.0, 1.0)),
             design=_quadratic_design(2),
             solver_parameters=(),
+            setup_effect=True,
             model_apply=_misalign,
         ),
         Effect(
@@ -613,9 +684,122 @@ EFFECTS: dict[str, Effect] = {
 
 EFFECT_NAMES: tuple[str, ...] = tuple(EFFECTS)
 
+RECALIBRATION_G1_FACTOR = (0.2, 2.5)
+"""Physical bounds of the recalibration's relaxation modulus factor (2.5 x the preset's
+3.87e7 Pa stays below the parameter table's 1e8 Pa)."""
+RECALIBRATION_TAU_FACTOR = (0.1, 10.0)
+"""Physical bounds of the recalibration's relaxation time factor (0.03..3 ms)."""
 
+RECALIBRATION = Effect(
+    name="base_recalibration",
+    kind="model",
+    parameters=EFFECTS["skin_viscoelasticity"].parameters,
+    description="the base model's own free skin constants refitted on the data: the Prony "
+    "branch's modulus G1 (0.2x..2.5x) and relaxation time tau (0.1x..10x); not an effect but "
+    "what every claim of another effect must beat (the loop without a reference series)",
+    signatures="whatever the base model's own mismatch with the data is",
+    scalar_identifiable=True,
+    bounds_u=tuple(
+        (math.log(lo) / p.scale, math.log(hi) / p.scale)
+        for p, (lo, hi) in zip(
+            EFFECTS["skin_viscoelasticity"].parameters,
+            (RECALIBRATION_G1_FACTOR, RECALIBRATION_TAU_FACTOR),
+            strict=True,
+        )
+    ),
+    design=EFFECTS["skin_viscoelasticity"].design,
+    solver_parameters=EFFECTS["skin_viscoelasticity"].solver_parameters,
+    recalibrates_base=True,
+    model_apply=_visco,
+)
+"""The recalibration candidate: the same parameters (and design points, so the simulations are
+shared) as ``skin_viscoelasticity``, over the physical bounds of the constants instead of the
+effect's moderate range."""
+
+JOINT_EFFECTS: tuple[tuple[str, str], ...] = (
+    ("support_compliance", "skin_viscoelasticity"),
+    ("support_compliance", "skin_stiffness_shift"),
+    ("sensor_gain_error", "drop_height_error"),
+    ("sensor_gain_error", "support_compliance"),
+)
+"""The pairs of effects the loop also fits together (``A+B``): a compliant support with a
+refitted skin (both lengthen and soften the pulse), a sensor gain with a drop-height error (both
+scale the amplitude) or with a support compliance. Not every pair of everything: each pair costs
+simulations, and only pairs whose effects can mask each other need a joint fit."""
+
+
+def _joint(a: Effect, b: Effect) -> Effect:
+    """``a`` and ``b`` fitted together: their parameters side by side; at least one is a model
+    effect, and a measurement component must be a continuous chain change without a
+    resonance."""
+    components = (a, b)
+    model = [c for c in components if c.is_model]
+    measurement = [c for c in components if not c.is_model]
+    if not model or len(measurement) > 1 or any(
+        c.parameters[0].choices or not c.has_null or c.components for c in components
+    ):  # fmt: skip
+        raise InvalidParameterError("joint effect", f"{a.name}+{b.name}", "a declared pair")
+    if any(c.chain(c.values(np.zeros(c.n_parameters))).resonance_hz for c in measurement):
+        raise InvalidParameterError("joint effect", f"{a.name}+{b.name}", "no resonance")
+    names = [p.name for c in components for p in c.parameters]
+    if len(set(names)) != len(names):
+        raise InvalidParameterError("joint effect", f"{a.name}+{b.name}", "distinct parameters")
+
+    def model_apply(
+        p: HeadformParams, c: DropConditions, v: dict
+    ) -> tuple[HeadformParams, DropConditions]:
+        for fx in model:
+            p, c = fx.model_apply(p, c, {q.name: v[q.name] for q in fx.parameters})
+        return p, c
+
+    design = (
+        _joint_design([c.design for c in components]) if len(model) == 2 else model[0].design
+    )
+    return Effect(
+        name=f"{a.name}+{b.name}",
+        kind="model",
+        parameters=a.parameters + b.parameters,
+        description=f"{a.name} and {b.name} fitted together",
+        signatures=f"both: {a.signatures}; and {b.signatures}",
+        scalar_identifiable=a.scalar_identifiable and b.scalar_identifiable,
+        bounds_u=a.bounds_u + b.bounds_u,
+        design=design,
+        solver_parameters=a.solver_parameters + b.solver_parameters,
+        setup_effect=a.setup_effect or b.setup_effect,
+        components=components,
+        model_apply=model_apply,
+    )
+
+
+def setup_label(setup: str) -> str:
+    """The name of a set-up in a candidate's name (``no_setup`` for tests without one)."""
+    return setup or "no_setup"
+
+
+@lru_cache(maxsize=256)
 def effect(name: str) -> Effect:
-    """The library effect of that name."""
+    """The effect of that name: a library effect, ``A+B`` for a declared pair of
+    :data:`JOINT_EFFECTS`, ``NAME@SETUP`` for a set-up effect restricted to the tests of one
+    set-up (``NAME@no_setup``: the tests without one), or :data:`RECALIBRATION`."""
+    if name == RECALIBRATION.name:
+        return RECALIBRATION
+    if "@" in name:
+        base, setup = name.split("@", 1)
+        fx = effect(base)
+        if not fx.setup_effect or fx.components or not setup:
+            raise InvalidParameterError(
+                "effect", name, "NAME@SETUP with a set-up effect NAME and a set-up"
+            )
+        return replace(fx, name=name, setup="" if setup == "no_setup" else setup)
+    if "+" in name:
+        a, _, b = name.partition("+")
+        if (a, b) not in JOINT_EFFECTS:
+            raise InvalidParameterError("effect", name, f"a pair of {list(JOINT_EFFECTS)}")
+        return _joint(effect(a), effect(b))
     if name not in EFFECTS:
         raise InvalidParameterError("effect", name, f"one of {list(EFFECTS)}")
     return EFFECTS[name]
+
+
+JOINT_NAMES: tuple[str, ...] = tuple(effect(f"{a}+{b}").name for a, b in JOINT_EFFECTS)
+"""The names of the declared pairs (built here, so a bad declaration fails at import)."""

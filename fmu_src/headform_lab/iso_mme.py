@@ -19,7 +19,8 @@ absent value. Descriptors used here:
   (dot-prefixed, user-defined) descriptors ``.Drop height test object n`` (m),
   ``.Pitch angle of test object n`` (deg; the impactor coding of D. Vetter, IAT, "ISO MME
   Pedestrian Impactor Coding" V1.5, 2005, names this optional descriptor for impact angles) and
-  ``.Diameter of test object n`` (m, this project's own).
+  ``.Diameter of test object n`` (m, this project's own), ``.Test setup`` (the test set-up,
+  e.g. ``string_rig``, this project's own; tests without one share one set-up).
 - ``.chn``: ``Instrumentation standard``, ``Number of channels``, ``Name of channel NNN``
   (the 16-character channel code, optionally followed by `` / description``).
 - channel files: ``Channel code``, ``Test object number``, ``Name of the channel``,
@@ -373,6 +374,8 @@ def write_iso_mme(
         (".Diameter of test object 1", repr(float(c.diameter_m))),
         ("Comments", "Velocity from free fall, g = 9.81 m/s^2"),
     ]
+    if c.setup:
+        mme.append((".Test setup", c.setup))
     _write_lines(mme_path, _format_header(mme))
 
     channels = [(d, test.accel_g[:, k]) for k, d in enumerate("XYZ") if "xyz"[k] in test.axes]
@@ -437,7 +440,7 @@ def _conditions(
                 f"neither '.Drop height test object {n}' nor 'Velocity test object {n}' given",
             )
         height = speed * speed / (2.0 * GRAVITY_M_PER_S2)
-    values: dict[str, float] = {"drop_height_m": height}
+    values: dict[str, float | str] = {"drop_height_m": height}
     angle = mme.number(f".Pitch angle of test object {n}", {"deg": 1.0, "°": 1.0})
     if angle is not None:
         values["impact_angle_deg"] = angle
@@ -447,6 +450,9 @@ def _conditions(
     diameter = mme.number(f".Diameter of test object {n}", {"m": 1.0, "mm": 1e-3})
     if diameter is not None:
         values["diameter_m"] = diameter
+    setup = mme.get(".Test setup")
+    if setup is not None:
+        values["setup"] = setup[0]
     try:
         return TestConditions(
             headform=headform, sample_rate_hz=sample_rate_hz, filter=filter_name, **values

@@ -19,7 +19,9 @@ A data set is a folder. Each test ``NAME`` in it is a pair of files:
     The declared conditions, e.g. ``{"headform": "adult", "drop_height_m": 0.376,
     "impact_angle_deg": 0, "sample_rate_hz": 20000, "filter": "CFC1000", "mass_kg": 4.5,
     "diameter_m": 0.165}``. ``impact_angle_deg`` (default 0), ``mass_kg`` and ``diameter_m``
-    (default: the headform's nominal 4.5 kg adult / 3.5 kg child, 0.165 m) are optional.
+    (default: the headform's nominal 4.5 kg adult / 3.5 kg child, 0.165 m) are optional, and so
+    is ``setup``, a string naming the test set-up (e.g. ``"string_rig"``; the tests without one
+    share one set-up), which lets the loop try a set-up effect on the tests of one set-up.
     ``filter`` declares whether the channels are already CFC-filtered (``CFC60`` ...
     ``CFC1000``) or not (``none``); when it is absent, the class is detected from the noise
     spectrum of the record's quiet segments (:func:`detect_filter`) and the detection is noted.
@@ -75,7 +77,7 @@ its peak."""
 DOC_SUFFIXES = (".md", ".txt")
 
 _REQUIRED_KEYS = ("headform", "drop_height_m", "sample_rate_hz", "filter")
-_OPTIONAL_KEYS = ("impact_angle_deg", "mass_kg", "diameter_m")
+_OPTIONAL_KEYS = ("impact_angle_deg", "mass_kg", "diameter_m", "setup")
 _KNOWN_KEYS = _REQUIRED_KEYS + _OPTIONAL_KEYS
 
 
@@ -270,6 +272,14 @@ def _read_sidecar(json_path: Path) -> tuple[dict[str, object], list[str], str]:
             f"unknown headform {headform!r} (allowed: {', '.join(HEADFORMS)})",
         )
     values["headform"] = headform
+    if "setup" in data:
+        setup = data["setup"]
+        if not isinstance(setup, str) or not setup.strip():
+            raise DataFormatError(
+                json_path, _key_line(text, "setup"), f"'setup' must be a non-empty string, not "
+                f"{json.dumps(setup)}",
+            )  # fmt: skip
+        values["setup"] = setup.strip()
     if "filter" in data:
         filt = data["filter"]
         canonical = {f.lower(): f for f in FILTERS}

@@ -37,7 +37,9 @@ class DataFormatError(ValueError):
 
 @dataclass(frozen=True)
 class TestConditions:
-    """Declared conditions of one drop test (SI units)."""
+    """Declared conditions of one drop test (SI units). ``setup`` names the test set-up (the
+    rig, the support, the release: e.g. ``string_rig``); the tests that do not declare one
+    (``""``) share one set-up."""
 
     headform: str
     drop_height_m: float
@@ -46,6 +48,7 @@ class TestConditions:
     impact_angle_deg: float = 0.0
     mass_kg: float | None = None
     diameter_m: float = NOMINAL_DIAMETER_M
+    setup: str = ""
 
     __test__ = False  # not a pytest test class despite the name
 
@@ -54,6 +57,8 @@ class TestConditions:
             raise InvalidParameterError("headform", self.headform, f"one of {list(HEADFORMS)}")
         if self.filter not in FILTERS:
             raise InvalidParameterError("filter", self.filter, f"one of {list(FILTERS)}")
+        if not isinstance(self.setup, str) or self.setup != self.setup.strip():
+            raise InvalidParameterError("setup", self.setup, "a string without outer spaces")
         if self.mass_kg is None:
             object.__setattr__(self, "mass_kg", float(preset(self.headform).mass_kg))
         if not (is_number(self.drop_height_m) and self.drop_height_m > 0.0):
@@ -82,7 +87,8 @@ class TestConditions:
         return None if self.filter == "none" else int(self.filter[3:])
 
     def to_dict(self) -> dict[str, object]:
-        return {
+        """The conditions by field name (``setup`` only when one is declared)."""
+        out: dict[str, object] = {
             "headform": self.headform,
             "drop_height_m": self.drop_height_m,
             "impact_angle_deg": self.impact_angle_deg,
@@ -91,6 +97,9 @@ class TestConditions:
             "mass_kg": self.mass_kg,
             "diameter_m": self.diameter_m,
         }
+        if self.setup:
+            out["setup"] = self.setup
+        return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -197,6 +197,41 @@ def _params(values: dict) -> str:
     return ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in values.items())
 
 
+def _chosen_entry(r: dict) -> dict:
+    """The ranked entry of the claim: the pair of ``claimed_effects`` when two are claimed."""
+    claimed = r.get("claimed_effects", [])
+    for e in r.get("joint_effects_ranked", []):
+        if len(claimed) > 1 and e["components"] == claimed:
+            return e
+    return r["effects_ranked"][0]
+
+
+def _recalibration_lines(r: dict) -> list[str]:
+    rec = r.get("recalibration")
+    if rec is None:
+        return []
+    return [f"Recalibration of the base model ({_params(rec['parameters'])}; "
+            f"dBIC {_fmt(rec['delta_bic'], 1)}): {rec['finding']}. Rule: {rec['rule']}.", ""]
+
+
+def _joint_lines(r: dict) -> list[str]:
+    joint = r.get("joint_effects_ranked", [])
+    if not joint:
+        return []
+    lines = ["", "## Pairs of effects fitted together", "",
+             "A pair is named when it beats each of its effects alone and the best single claim "
+             "by the claim threshold (and is claimable itself).", "",
+             "| pair | parameters | dBIC | vs its effects alone | dLOO | peak % | NRMSE |",
+             "|---|---|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for e in joint:
+        lines.append(
+            f"| {e['name']} | {_params(e['parameters'])} | {_fmt(e['delta_bic'], 1)} | "
+            f"{_fmt(e['delta_bic_vs_components'], 1)} | {_fmt(e['delta_loo'], 1)} | "
+            f"{_fmt(e['error_after']['peak_pct'])} | {_fmt(e['error_after']['nrmse'], 4)} |"
+        )
+    return lines
+
+
 def markdown(result: LoopResult) -> str:
     """The report as Markdown."""
     r = result.report
@@ -209,7 +244,12 @@ def markdown(result: LoopResult) -> str:
     lines += ["", "The base model against the data (before any effect):", ""]
     lines += [f"- {m['finding']}." for m in r["base_mismatch"].values()]
     lines.append("")
-    if r["decision"] == "effect":
+    lines += _recalibration_lines(r)
+    if r["decision"] == "effect" and len(r.get("claimed_effects", [])) > 1:
+        names = " and ".join(f"`{n}`" for n in r["claimed_effects"])
+        lines.append(f"**Effects found together: {names}** "
+                     f"({_params(_chosen_entry(r)['parameters'])}).")  # fmt: skip
+    elif r["decision"] == "effect":
         found = _params(r["effects_ranked"][0]["parameters"])
         lines.append(f"**Effect found: `{r['effect']}`** ({found}).")
         if r.get("effect_at_bound"):
@@ -223,6 +263,8 @@ def markdown(result: LoopResult) -> str:
         lines.append(f"**Ambiguous**: {names} explain the data about equally well; none added.")
     else:
         lines.append("**No effect**: nothing explains significantly more than the noise floor.")
+    claimed = r.get("claimed_effects", [])
+    lines += ["", "Claimed effects: " + (", ".join(f"`{n}`" for n in claimed) or "none") + "."]
     lines += ["", f"Remaining misfit: {stats['remaining_misfit']} (dispersion c = "
               f"{_fmt(stats['dispersion'])}).", ""]  # fmt: skip
     if r.get("model_change"):
@@ -248,6 +290,7 @@ def markdown(result: LoopResult) -> str:
             f"{'yes' if e['claimable'] else 'no'} | {_fmt(ea['peak_pct'])} | "
             f"{_fmt(ea['hic36_pct'])} | {_fmt(ea['nrmse'], 4)} | {_fmt(ea['iso18571'], 3)} |"
         )
+    lines += _joint_lines(r)
     if r["not_identifiable_from_data"]:
         lines += ["", "Not tried (not identifiable from this kind of data): "
                   + ", ".join(r["not_identifiable_from_data"]) + "."]  # fmt: skip
@@ -324,7 +367,8 @@ def run_and_report(
     write_report(result, out_dir)
     r = result.report
     if r["decision"] == "effect":
-        verdict = f"effect {r['effect']}: {_params(r['effects_ranked'][0]['parameters'])}"
+        names = " + ".join(r["claimed_effects"])
+        verdict = f"effect {names}: {_params(_chosen_entry(r)['parameters'])}"
     elif r["decision"] == "ambiguous":
         verdict = "ambiguous between " + ", ".join(r["ambiguous_between"])
     else:

@@ -18,7 +18,11 @@ class LoopConfig:
     this many of the significant candidates with the best dBIC (and for every rival within the
     ambiguity margin of the best). ``base_params``: (field, value) pairs of
     :class:`~headform.params.HeadformParams` that replace the preset's in every test's base model
-    (a recalibrated base, :mod:`headform_lab.reference`); empty: the preset.
+    (a recalibrated base, :mod:`headform_lab.reference`); empty: the preset. ``recalibrate``:
+    fit the recalibration candidate (:data:`~headform_lab.effects.RECALIBRATION`) that every
+    other claim must beat (None: when ``base_params`` is empty, i.e. without a reference
+    series). ``joint``: also fit the declared pairs of effects
+    (:data:`~headform_lab.effects.JOINT_EFFECTS`) whose two effects are in ``effects``.
     """
 
     effects: tuple[str, ...] = EFFECT_NAMES
@@ -30,6 +34,13 @@ class LoopConfig:
     loo_top: int = 3
     max_nfev: int = 200
     base_params: tuple[tuple[str, float], ...] = ()
+    recalibrate: bool | None = None
+    joint: bool = True
+
+    @property
+    def recalibrates(self) -> bool:
+        """Whether the loop fits the recalibration candidate."""
+        return not self.base_params if self.recalibrate is None else self.recalibrate
 
     def validate(self) -> LoopConfig:
         for name in self.effects:

@@ -55,6 +55,8 @@ SCALAR_COLUMNS = (
     "name", "headform", "drop_height_m", "impact_angle_deg", "sample_rate_hz", "filter",
     "peak_g", "hic15", "hic36", "peak_uncertainty_pct", "hic_uncertainty_pct",
 )  # fmt: skip
+SCALAR_SETUP_COLUMN = "setup"
+"""An optional last column naming each test's set-up (empty: the tests without one)."""
 
 
 @dataclass(frozen=True)
@@ -95,8 +97,9 @@ def read_scalar_dataset(folder: Path | str) -> ScalarDataset:
     """Read ``folder/scalar_results.csv``.
 
     The file starts with one or more ``# source: ...`` lines (where the numbers come from), then
-    the header :data:`SCALAR_COLUMNS` and one row per test; ``hic15`` or ``hic36`` may be empty
-    (not both). Errors name the file and line.
+    the header :data:`SCALAR_COLUMNS` (optionally followed by :data:`SCALAR_SETUP_COLUMN`) and
+    one row per test; ``hic15`` or ``hic36`` may be empty (not both). Errors name the file and
+    line.
     """
     path = Path(folder) / SCALAR_FILE
     if not path.is_file():
@@ -114,18 +117,19 @@ def read_scalar_dataset(folder: Path | str) -> ScalarDataset:
     if k >= len(lines):
         raise DataFormatError(path, k + 1, "missing header line")
     header = tuple(c.strip() for c in lines[k].split(","))
-    if header != SCALAR_COLUMNS:
-        raise DataFormatError(path, k + 1, f"header must be {','.join(SCALAR_COLUMNS)!r}")
+    if header not in (SCALAR_COLUMNS, (*SCALAR_COLUMNS, SCALAR_SETUP_COLUMN)):
+        raise DataFormatError(
+            path, k + 1, f"header must be {','.join(SCALAR_COLUMNS)!r} (then optionally "
+            f"',{SCALAR_SETUP_COLUMN}')",
+        )  # fmt: skip
     tests = []
     names = set()
     for line_no, row in enumerate(csv.reader(lines[k + 1 :]), start=k + 2):
         if not row or not "".join(row).strip():
             continue
-        if len(row) != len(SCALAR_COLUMNS):
-            raise DataFormatError(
-                path, line_no, f"expected {len(SCALAR_COLUMNS)} columns, got {len(row)}"
-            )
-        cells = dict(zip(SCALAR_COLUMNS, (c.strip() for c in row), strict=True))
+        if len(row) != len(header):
+            raise DataFormatError(path, line_no, f"expected {len(header)} columns, got {len(row)}")
+        cells = dict(zip(header, (c.strip() for c in row), strict=True))
         tests.append(_scalar_row(path, line_no, cells))
         if cells["name"] in names:
             raise DataFormatError(path, line_no, f"test name {cells['name']!r} repeated")
@@ -162,6 +166,7 @@ def _scalar_row(path: Path, line_no: int, cells: dict[str, str]) -> ScalarTest:
             sample_rate_hz=number("sample_rate_hz"),
             filter=cells["filter"],
             impact_angle_deg=number("impact_angle_deg"),
+            setup=cells.get(SCALAR_SETUP_COLUMN, ""),
         )
     except InvalidParameterError as exc:
         raise DataFormatError(path, line_no, str(exc)) from None
@@ -233,6 +238,11 @@ class Problem:
             if scalar
             else float(sum(c.rho * int(c.axis_mask.sum()) * c.time_s.size for c in cases))
         )
+
+    @property
+    def setups(self) -> tuple[str, ...]:
+        """The distinct declared set-ups of the tests (``""``: the tests without one)."""
+        return tuple(sorted({c.conditions.setup for c in self.cases}))
 
     def output(
         self, i: int, splines: list[CubicSpline], weights: np.ndarray, shift_s: float,

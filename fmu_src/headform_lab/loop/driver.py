@@ -4,11 +4,12 @@ residual on a data set for a recalibration (:func:`base_fit`)."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from headform_lab.effects import effect
+from headform_lab.effects import JOINT_EFFECTS, RECALIBRATION, effect, setup_label
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import ScalarDataset, load_dataset, set_up
 from headform_lab.loop.errors import scalar_errors, series_errors
@@ -30,10 +31,30 @@ def run_loop(
     null = null_candidate(problem, config)
     names = [n for n in config.effects if not problem.scalar or effect(n).scalar_identifiable]
     skipped = [n for n in config.effects if n not in names]
+    names += setup_candidates(names, problem.setups)
     fits = fit_candidates(problem, names, null, config)
-    selection = select(problem, null, fits, config)
-    return build_result(problem, data, config, selection, skipped, fits.failures, sims_start,
+    extra_names = joint_candidates(names) if config.joint else []
+    if config.recalibrates:
+        extra_names.insert(0, RECALIBRATION.name)
+    extra = fit_candidates(problem, extra_names, null, replace(config, verify_top=None))
+    selection = select(problem, null, fits, config, extra)
+    failures = {**fits.failures, **extra.failures}
+    return build_result(problem, data, config, selection, skipped, failures, sims_start,
                         t_start)  # fmt: skip
+
+
+def setup_candidates(names: list[str], setups: tuple[str, ...]) -> list[str]:
+    """``NAME@SETUP`` for every set-up effect of ``names`` and every set-up, when the tests
+    carry more than one set-up (none otherwise: the effect on every test is the same)."""
+    if len(setups) < 2:
+        return []
+    return [f"{n}@{setup_label(s)}" for n in names if effect(n).setup_effect for s in setups]
+
+
+def joint_candidates(names: list[str]) -> list[str]:
+    """The declared pairs (:data:`~headform_lab.effects.JOINT_EFFECTS`) whose two effects are
+    both among ``names``."""
+    return [f"{a}+{b}" for a, b in JOINT_EFFECTS if a in names and b in names]
 
 
 def base_fit(

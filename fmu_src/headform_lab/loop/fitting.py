@@ -19,7 +19,14 @@ from scipy.optimize import least_squares
 
 from headform.params import InvalidParameterError
 from headform.solver import SimulationError
-from headform_lab.effects import Effect, anti_aliased, effect, mounted_spline, sampled_trace
+from headform_lab.effects import (
+    ChainSettings,
+    Effect,
+    anti_aliased,
+    effect,
+    mounted_spline,
+    sampled_trace,
+)
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Problem
 from headform_lab.loop.simulation import simulate_trace, simulation_count
@@ -148,8 +155,10 @@ class Surrogate:
             self.anchor = len(self.nodes) - 1
         self._solve()
 
-    def predict(self, i: int, u: np.ndarray, shift_s: float) -> np.ndarray:
-        return self.problem.output(i, self.splines[i], self.weights(u), shift_s)
+    def predict(
+        self, i: int, u: np.ndarray, shift_s: float, settings: ChainSettings | None = None
+    ) -> np.ndarray:
+        return self.problem.output(i, self.splines[i], self.weights(u), shift_s, settings)
 
 
 def _quad_terms(u: np.ndarray) -> np.ndarray:
@@ -162,9 +171,11 @@ def _quad_terms(u: np.ndarray) -> np.ndarray:
 
 
 def model_spline(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> CubicSpline:
+    """The test's model trace (with the model effect ``fx`` at ``u`` where it applies: an
+    effect restricted to a set-up leaves the other set-ups' tests as they are)."""
     c = problem.cases[i]
     params, drop = c.params, c.drop
-    if fx is not None:
+    if fx is not None and fx.applies_to(c.conditions):
         params, drop = fx.apply_model(params, drop, fx.values(u))
     trace = simulate_trace(params, drop)
     return sampled_trace(trace.time_s, trace.accel_g, *c.domain_s, c.conditions.sample_rate_hz)
@@ -241,50 +252,64 @@ def _measurement_candidate(
 
 def _model_candidate(
     problem: Problem, fx: Effect, null: Candidate, config: LoopConfig
-) -> tuple[Candidate, Surrogate]:
-    surrogate = Surrogate(fx, problem)
+) -> tuple[Candidate, Surrogate, Predict]:
+    """The surrogate fit of a model effect (or of a joint effect with a model component: the
+    surrogate covers the model component's coordinates, the measurement component changes the
+    chain)."""
+    part, index = fx.model_part
+    surrogate = Surrogate(part, problem)
+    index_a = np.array(index)
+
+    def predict(i: int, u: np.ndarray, s: float) -> np.ndarray:
+        return surrogate.predict(i, u[index_a], s, fx.chain_part(u))
+
     all_tests = list(range(len(problem.cases)))
-    fit = lsq_fit(problem, surrogate.predict, fx.n_parameters, fx.bounds_u,
+    fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u,
                   np.zeros(fx.n_parameters), all_tests, null.fit.shifts_s, config)  # fmt: skip
     cand = Candidate(fx.name, fx.n_parameters, fit, fx.values(fit.u),
-                     fixed_at(surrogate.predict, fit.u), verified=False)  # fmt: skip
-    return cand, surrogate
+                     fixed_at(predict, fit.u), verified=False)  # fmt: skip
+    return cand, surrogate, predict
 
 
 def _verify(
-    problem: Problem, cand: Candidate, surrogate: Surrogate, config: LoopConfig
-) -> Candidate:
+    problem: Problem, fx: Effect, cand: Candidate, surrogate: Surrogate, predict: Predict,
+    config: LoopConfig,
+) -> Candidate:  # fmt: skip
     """Simulate the surrogate's optimum, correct the surrogate through it and refit."""
-    fx = surrogate.fx
+    part, index = fx.model_part
+    index_a = np.array(index)
     all_tests = list(range(len(problem.cases)))
     u = cand.fit.u
     shifts = cand.fit.shifts_s
     best: tuple[float, np.ndarray, list[CubicSpline], Fit] | None = None
     log = []
     for round_no in range(config.refine_rounds + 1):
-        splines = [model_spline(problem, i, fx, u) for i in all_tests]
+        splines = [model_spline(problem, i, part, u[index_a]) for i in all_tests]
+        settings = fx.chain_part(u)
 
-        def fixed(i: int, s: float, splines: list[CubicSpline] = splines) -> np.ndarray:
-            return problem.output(i, [splines[i]], np.ones(1), s)
+        def fixed(i: int, s: float, splines: list[CubicSpline] = splines,
+                  settings: ChainSettings | None = settings) -> np.ndarray:  # fmt: skip
+            return problem.output(i, [splines[i]], np.ones(1), s, settings)
 
         true_fit = fit_shifts(problem, fixed, shifts, config)
         log.append({"round": round_no, "u": [float(v) for v in u], "chi2": true_fit.chi2})
         improved = best is None or true_fit.chi2 < best[0]
-        surrogate.add_verified(u, splines, improved)
+        surrogate.add_verified(u[index_a], splines, improved)
         if improved:
             best = (true_fit.chi2, u.copy(), splines, true_fit)
         if round_no == config.refine_rounds:
             break
-        refit = lsq_fit(problem, surrogate.predict, fx.n_parameters, fx.bounds_u, best[1],
+        refit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, best[1],
                         all_tests, best[3].shifts_s, config)  # fmt: skip
         if np.max(np.abs(refit.u - best[1])) < 1e-3:
             break
         u, shifts = refit.u, refit.shifts_s
     _, u_best, splines_best, fit_best = best
     fit_best.u = u_best
+    settings_best = fx.chain_part(u_best)
 
     def predict_fixed(i: int, s: float) -> np.ndarray:
-        return problem.output(i, [splines_best[i]], np.ones(1), s)
+        return problem.output(i, [splines_best[i]], np.ones(1), s, settings_best)
 
     return Candidate(fx.name, fx.n_parameters, fit_best, fx.values(u_best), predict_fixed,
                      verified=True, refine_log=log)  # fmt: skip
@@ -324,7 +349,7 @@ def fit_candidates(
     """Fit every effect of ``names`` over the whole series, then simulate ("verify") the fitted
     point of the model effects whose surrogate fit ranks among the best ``config.verify_top``."""
     candidates: dict[str, Candidate] = {}
-    surrogates: dict[str, Surrogate] = {}
+    surrogates: dict[str, tuple[Surrogate, Predict]] = {}
     predicts: dict[str, Predict] = {}
     failures: dict[str, str] = {}
     for name in names:
@@ -332,9 +357,9 @@ def fit_candidates(
         sims0 = simulation_count()
         try:
             if fx.is_model:
-                cand, sur = _model_candidate(problem, fx, null, config)
-                surrogates[name] = sur
-                predicts[name] = sur.predict
+                cand, sur, predict = _model_candidate(problem, fx, null, config)
+                surrogates[name] = (sur, predict)
+                predicts[name] = predict
             else:
                 cand = _measurement_candidate(problem, fx, null, config)
         except (SimulationError, InvalidParameterError) as exc:
@@ -351,7 +376,7 @@ def fit_candidates(
             continue
         sims0 = simulation_count()
         try:
-            verified = _verify(problem, candidates[name], surrogates[name], config)
+            verified = _verify(problem, fx, candidates[name], *surrogates[name], config)
         except (SimulationError, InvalidParameterError) as exc:
             failures[name] = f"verification failed: {type(exc).__name__}: {exc}"
             del candidates[name]

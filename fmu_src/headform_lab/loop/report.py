@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,6 +77,7 @@ def build_result(
     after_cand = chosen or null
     after = errors(after_cand)
     ranked_report = [_candidate_entry(sel, c, errors(c), cases[0]) for c in sel.ranked]
+    joint_report = [_candidate_entry(sel, c, errors(c), cases[0]) for c in sel.joint]
     per_test = [
         _test_entry(problem, data, i, (null, after_cand), (before[i], after[i]))
         for i in range(len(cases))
@@ -83,11 +85,14 @@ def build_result(
     report = {
         "model_version": MODEL_VERSION,
         "base_mismatch": base_mismatch(per_test),
-        "effect": chosen.name if chosen else None,
+        "effect": _single_best(sel),
+        "claimed_effects": list(sel.claimed),
         "effect_at_bound": sel.at_bound(chosen) if chosen else [],
         "decision": sel.decision,
         "ambiguous_between": sel.ambiguous_with,
         "effects_ranked": ranked_report,
+        "recalibration": _recalibration_entry(sel, errors, cases[0]),
+        "joint_effects_ranked": joint_report,
         "error_before": set_errors(before),
         "error_after": set_errors(after),
         "per_test": per_test,
@@ -101,6 +106,8 @@ def build_result(
             "refine_rounds": config.refine_rounds,
             "shift_window_s": config.shift_window_s,
             "base_params": dict(config.base_params),
+            "recalibrate": config.recalibrates,
+            "joint": config.joint,
         },
         "simulations": simulation_count() - sims_start,
         "wall_s": time.perf_counter() - t_start,
@@ -119,11 +126,72 @@ def build_result(
     return LoopResult(report=jsonable(report), curves=curves, scalar=scalar)
 
 
+def _single_best(sel: Selection) -> str | None:
+    """The report's ``effect``: the chosen effect, or of a chosen pair the effect with the
+    better dBIC alone (None when nothing is claimed)."""
+    if sel.chosen is None:
+        return None
+    names = [fx.name for fx in effect(sel.chosen.name).components]
+    if not names:
+        return sel.chosen.name
+    singles = [c for c in sel.ranked if c.name in names]
+    return min(singles, key=sel.dbic).name if singles else names[0]
+
+
+def _recalibration_entry(
+    sel: Selection, errors: Callable[[Candidate], list[dict[str, float | None]]], first: Case
+) -> dict[str, object] | None:
+    """The report's ``recalibration``: the recalibration candidate's fit, its dBIC, the rule
+    every other claim must meet against it and what it found (None with a reference series)."""
+    r = sel.recalibration
+    if r is None:
+        return None
+    fx = effect(r.name)
+    best = min((c for c in sel.ranked if not effect(c.name).recalibrates_base), key=sel.dbic,
+               default=None)  # fmt: skip
+    explains = sel.dbic(r) < -sel.claim_threshold
+    if not explains:
+        finding = "a recalibration of the base model's skin constants explains nothing significant"
+    elif best is not None and sel.beats_recalibration(best):
+        finding = (f"the base model's skin constants recalibrated explain dBIC "
+                   f"{sel.dbic(r):.1f}; {best.name} explains more, by "
+                   f"{-sel.dbic_vs_recalibration(best):.1f}")  # fmt: skip
+    else:
+        finding = (f"the base model's skin constants recalibrated explain dBIC "
+                   f"{sel.dbic(r):.1f}: no other effect explains more by "
+                   f"{sel.claim_threshold:g}, so none is claimed over it")  # fmt: skip
+    return {
+        "name": r.name,
+        "constants": list(fx.solver_parameters),
+        "parameters": r.values,
+        "bounds": {p.name: [p.value(lo), p.value(hi)]
+                   for p, (lo, hi) in zip(fx.parameters, fx.bounds_u, strict=True)},
+        "at_bound": sel.at_bound(r),
+        "delta_bic": sel.dbic(r),
+        "chi2": r.fit.chi2,
+        "n_parameters": r.k,
+        "verified": r.verified,
+        "error_after": set_errors(errors(r)),
+        "solver_inputs": solver_inputs(fx, r.values, first),
+        "rule": f"a claim of an effect other than a recalibration of the same constants needs "
+        f"dBIC at least {sel.claim_threshold:g} below the recalibration's",
+        "finding": finding,
+        "simulations": r.simulations,
+    }  # fmt: skip
+
+
 def _candidate_entry(
     sel: Selection, c: Candidate, errors: list[dict[str, float | None]], first: Case
 ) -> dict[str, object]:
-    """One candidate of ``effects_ranked`` (``errors``: its errors per test)."""
+    """One candidate of ``effects_ranked`` or ``joint_effects_ranked`` (``errors``: its errors
+    per test)."""
     fx = effect(c.name)
+    extra: dict[str, object] = {}
+    if fx.components:
+        extra = {"components": [f.name for f in fx.components],
+                 "delta_bic_vs_components": sel.dbic_vs_components(c)}  # fmt: skip
+    if fx.setup is not None:
+        extra = {"setup": fx.setup}
     return {
         "name": c.name,
         "kind": fx.kind,
@@ -141,6 +209,9 @@ def _candidate_entry(
         "simulations": c.simulations,
         "note": c.note,
         "refine_log": c.refine_log,
+        "delta_bic_vs_recalibration": sel.dbic_vs_recalibration(c),
+        "beats_recalibration": sel.beats_recalibration(c),
+        **extra,
     }
 
 

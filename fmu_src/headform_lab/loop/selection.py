@@ -1,6 +1,19 @@
 """Selecting the effect: the BIC gain of every candidate over the current model, the
-leave-one-test-out gain of the significant ones, and the decision (one effect, ambiguous, or
-none); the statistics are explained in :mod:`headform_lab.loop`."""
+leave-one-test-out gain of the significant ones, and the decision (one effect, a pair of
+effects, ambiguous, or none); the statistics are explained in :mod:`headform_lab.loop`.
+
+Two rules beyond the single effects' BIC and leave-one-out:
+
+- **beat the recalibration** (the loop without a reference series): a claim of an effect must
+  score a dBIC at least ``claim_threshold`` below the recalibration candidate's
+  (:data:`headform_lab.effects.RECALIBRATION`, the base model's own skin constants refitted);
+  an effect that only changes those constants (``recalibrates_base``) is exempt: it *is* a
+  recalibration;
+- **a pair** (:data:`headform_lab.effects.JOINT_EFFECTS`) is named when it is claimable itself
+  (dBIC and dLOO below ``-claim_threshold``, inside its range, beating the recalibration) and its
+  dBIC is at least ``claim_threshold`` below that of each of its two effects alone and below
+  the best single claim's: the data ask for both.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from headform.params import InvalidParameterError
-from headform_lab.effects import Effect, effect
+from headform_lab.effects import RECALIBRATION, Effect, effect
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Problem
 from headform_lab.loop.fitting import (
@@ -30,7 +43,9 @@ class Selection:
     ``claimable``: the candidates with dBIC and dLOO below ``-claim_threshold``, those inside
     their range first; ``ranked``: the claimable, then the rest by dBIC; ``decision``: "effect"
     (``chosen``), "ambiguous" (``ambiguous_with`` names the best claim and its rivals) or
-    "none"."""
+    "none". ``recalibration``: the recalibration candidate (None with a reference series);
+    ``joint``: the pairs by dBIC; ``claimed``: the names of the claimed effects (one, the two
+    of a chosen pair, or none)."""
 
     null: Candidate
     dispersion: float
@@ -40,6 +55,10 @@ class Selection:
     decision: str = "none"
     chosen: Candidate | None = None
     ambiguous_with: list[str] = field(default_factory=list)
+    recalibration: Candidate | None = None
+    joint: list[Candidate] = field(default_factory=list)
+    claimed: list[str] = field(default_factory=list)
+    claim_threshold: float = 10.0
 
     def dbic(self, c: Candidate) -> float:
         return (c.fit.chi2 - self.null.fit.chi2) / self.dispersion + c.k * self.log_n
@@ -51,17 +70,47 @@ class Selection:
     def at_bound(c: Candidate) -> list[str]:
         return effect(c.name).at_bound(c.fit.u)
 
+    def dbic_vs_recalibration(self, c: Candidate) -> float | None:
+        """dBIC of ``c`` minus the recalibration's (None without a recalibration)."""
+        if self.recalibration is None:
+            return None
+        return self.dbic(c) - self.dbic(self.recalibration)
+
+    def beats_recalibration(self, c: Candidate) -> bool:
+        """Whether ``c`` may be claimed against the recalibration (see the module)."""
+        margin = self.dbic_vs_recalibration(c)
+        return margin is None or effect(c.name).recalibrates_base or (
+            margin < -self.claim_threshold
+        )  # fmt: skip
+
+    def dbic_vs_components(self, c: Candidate) -> float | None:
+        """dBIC of a pair minus the better dBIC of its two effects alone (None if either was
+        not fitted)."""
+        names = [fx.name for fx in effect(c.name).components]
+        singles = [s for s in self.ranked if s.name in names]
+        if len(singles) != len(names):
+            return None
+        return self.dbic(c) - min(self.dbic(s) for s in singles)
+
 
 def select(
-    problem: Problem, null: Candidate, fits: CandidateFits, config: LoopConfig
-) -> Selection:
+    problem: Problem, null: Candidate, fits: CandidateFits, config: LoopConfig,
+    extra: CandidateFits | None = None,
+) -> Selection:  # fmt: skip
     """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones and
-    every rival within the ambiguity margin of the best) and decide."""
+    every rival within the ambiguity margin of the best) and decide. ``extra`` holds the
+    recalibration candidate (:data:`~headform_lab.effects.RECALIBRATION`, by its name) and the
+    pairs; the overdispersion counts them too (what no candidate explains)."""
     candidates = fits.candidates
-    chi2_values = [null.fit.chi2] + [c.fit.chi2 for c in candidates.values()]
-    k_max = max([0] + [c.k for c in candidates.values()])
+    others = dict(extra.candidates) if extra is not None else {}
+    recalibration = others.pop(RECALIBRATION.name, None)
+    every = [*candidates.values(), *others.values()] + ([recalibration] if recalibration else [])
+    chi2_values = [null.fit.chi2] + [c.fit.chi2 for c in every]
+    k_max = max([0] + [c.k for c in every])
     dispersion = max(1.0, min(chi2_values) / max(problem.n_eff - k_max, 1.0))
-    sel = Selection(null, dispersion, math.log(max(problem.n_eff, 2.0)))
+    sel = Selection(null, dispersion, math.log(max(problem.n_eff, 2.0)),
+                    recalibration=recalibration if recalibration and recalibration.verified
+                    else None, claim_threshold=config.claim_threshold)  # fmt: skip
     dbic, dloo, at_bound = sel.dbic, sel.dloo, sel.at_bound
 
     significant = sorted(
@@ -78,7 +127,8 @@ def select(
     sel.claimable = sorted(
         (c for c in by_score
          if c.verified and dbic(c) < -config.claim_threshold
-         and dloo(c) is not None and dloo(c) < -config.claim_threshold),
+         and dloo(c) is not None and dloo(c) < -config.claim_threshold
+         and sel.beats_recalibration(c)),
         key=lambda c: bool(at_bound(c)),
     )  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
@@ -93,7 +143,37 @@ def select(
             sel.decision, sel.ambiguous_with = "ambiguous", [best.name] + [c.name for c in rivals]
         else:
             sel.decision, sel.chosen = "effect", best
+    if extra is not None:
+        _select_pair(problem, sel, others, extra, config)
+    sel.claimed = (
+        [] if sel.chosen is None
+        else [fx.name for fx in effect(sel.chosen.name).components] or [sel.chosen.name]
+    )  # fmt: skip
     return sel
+
+
+def _select_pair(
+    problem: Problem, sel: Selection, pairs: dict[str, Candidate], extra: CandidateFits,
+    config: LoopConfig,
+) -> None:  # fmt: skip
+    """Score the pairs (dLOO for the significant ones) and choose the best pair the data ask
+    for (see the module), replacing the single effects' decision."""
+    thr = config.claim_threshold
+    dbic = sel.dbic
+    sel.joint = sorted(pairs.values(), key=dbic)
+    for cand in sel.joint[: config.loo_top]:
+        if cand.verified and dbic(cand) < -thr:
+            cand.loo_chi2 = _loo(problem, cand, effect(cand.name), extra.predicts[cand.name],
+                                 config)  # fmt: skip
+    best_single = min((dbic(c) for c in sel.claimable), default=math.inf)
+    for cand in sel.joint:
+        versus = sel.dbic_vs_components(cand)
+        if (cand.verified and dbic(cand) < -thr and sel.dloo(cand) is not None
+                and sel.dloo(cand) < -thr and not sel.at_bound(cand)
+                and sel.beats_recalibration(cand) and versus is not None and versus < -thr
+                and dbic(cand) - best_single < -thr):  # fmt: skip
+            sel.decision, sel.chosen, sel.ambiguous_with = "effect", cand, []
+            return
 
 
 def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
