@@ -147,7 +147,9 @@ def hidden_setup(
     sizes: dict[str, dict[str, float | str]],
 ) -> tuple[Effect | None, dict[str, float | str] | None, ChainSettings]:
     """(effect, its values, measurement chain) of a hidden effect; ``values`` default to
-    ``sizes[hidden]``; the chain is the declared one unless a measurement effect is hidden."""
+    ``sizes[hidden]``; the chain is the declared one unless a measurement effect is hidden (or
+    a joint effect with a measurement component, ``A+B`` of
+    :data:`headform_lab.effects.JOINT_EFFECTS`)."""
     settings = ChainSettings()
     fx = None
     if hidden is not None:
@@ -155,6 +157,8 @@ def hidden_setup(
         values = dict(sizes[hidden] if values is None else values)
         if not fx.is_model:
             settings = fx.chain(values)
+        elif fx.components:
+            settings = fx.chain_part(fx.unit(values)) or settings
     elif values:
         raise InvalidParameterError("values", values, "None when no effect is hidden")
     return fx, values, settings
