@@ -11,7 +11,10 @@ Each effect has a null setting (the effect absent: the current model and the dec
 parameters mapped from unit coordinates ``u`` (the fit works in ``u``; ``u = 0`` is the null
 setting of every effect that has one). Model effects carry a small *design*: the points in ``u``
 at which the loop simulates to build a quadratic surrogate of the response (see
-:mod:`headform_lab.loop`); the design's extent is the fit's bound.
+:mod:`headform_lab.loop`); the design's extent is the fit's bound. The library also declares
+which pairs of effects are fitted together (:data:`JOINT_EFFECTS`), which effects belong to a
+test set-up (``setup_effect``: tried on each declared set-up alone, ``NAME@SETUP``) and the
+recalibration of the base model every other claim must beat (:data:`RECALIBRATION`).
 
 The measurement chain (:func:`sampled_trace`, :func:`chain_output`) models a laboratory
 acquisition: true body-frame acceleration (the solver's raw accelerometer, zero in the free flight

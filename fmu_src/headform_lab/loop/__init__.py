@@ -34,7 +34,15 @@ set of peak/HIC results, :func:`~headform_lab.loop.dataset.read_scalar_dataset`)
    below -10 comes within 10 of the chosen claim's dBIC (or beats it), the result is
    "ambiguous" (and no effect is added); when nothing is claimable, "none" (the fits:
    :mod:`~headform_lab.loop.fitting`; the scores and the decision:
-   :mod:`~headform_lab.loop.selection`);
+   :mod:`~headform_lab.loop.selection`). Without a reference series (empty ``base_params``)
+   the loop also fits the recalibration candidate
+   (:data:`~headform_lab.effects.RECALIBRATION`, the base model's skin G1 and tau within
+   physical bounds), and an effect is claimable only with a dBIC at least the claim threshold
+   below the recalibration's (``skin_viscoelasticity``, which changes only those constants, is
+   exempt). The declared pairs (:data:`~headform_lab.effects.JOINT_EFFECTS`) are fitted as
+   ``A+B`` and named together (``claimed_effects``) when a pair beats each of its effects alone
+   and the best single claim by the threshold. With more than one declared set-up, each set-up
+   effect is also fitted on each set-up alone (``NAME@SETUP``);
 4. the chosen effect is added (model effects: the fitted solver inputs, which are real solver
    parameters; measurement effects: the corrected measurement chain) and the errors are
    reported before and after (:mod:`~headform_lab.loop.report`).
