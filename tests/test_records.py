@@ -265,9 +265,17 @@ def test_a_claim_at_the_bound_of_its_range_is_reported_as_not_clean() -> None:
 def test_claims_inside_their_range_rank_above_claims_at_a_bound() -> None:
     """A gain beyond its range and a zero offset inside it: both claimable on their own; the
     offset ranks first though the gain explains far more, and the result is ambiguous (the
-    better-scoring gain rivals it) rather than a claim of the saturated gain."""
+    better-scoring gain rivals it) rather than a claim of the saturated gain. The ranking
+    without the recalibration rule; with it (the default without a reference) the offset,
+    fitted at -6.8 g for the hidden +2 g as it absorbs the gain, explains less than a
+    recalibration of the skin and is not claimable, and the gain is claimed, not clean."""
     config = LoopConfig(effects=("sensor_gain_error", "sensor_offset"))
-    r = run_loop(_gain_set(0.6, offset_z_g=2.0), config).report
+    data = _gain_set(0.6, offset_z_g=2.0)
+    default = run_loop(data, config).report
+    offset = next(e for e in default["effects_ranked"] if e["name"] == "sensor_offset")
+    assert not offset["claimable"] and offset["delta_bic_vs_recalibration"] > 10.0
+    assert (default["effect"], default["effect_at_bound"]) == ("sensor_gain_error", ["gain"])
+    r = run_loop(data, replace(config, recalibrate=False)).report
     first, second = r["effects_ranked"][:2]
     assert first["claimable"] and second["claimable"]
     assert (first["name"], first["at_bound"]) == ("sensor_offset", [])

@@ -100,14 +100,18 @@ def select(
     """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones and
     every rival within the ambiguity margin of the best) and decide. ``extra`` holds the
     recalibration candidate (:data:`~headform_lab.effects.RECALIBRATION`, by its name) and the
-    pairs; the overdispersion counts them too (what no candidate explains)."""
+    pairs. The overdispersion c is the smallest chi2 / (n_eff - k) over every candidate (what
+    no candidate explains), with k at least the largest k of the single effects (for those,
+    the loop's original min chi2 / (n_eff - k_max)); a pair counts its own k."""
     candidates = fits.candidates
     others = dict(extra.candidates) if extra is not None else {}
     recalibration = others.pop(RECALIBRATION.name, None)
-    every = [*candidates.values(), *others.values()] + ([recalibration] if recalibration else [])
-    chi2_values = [null.fit.chi2] + [c.fit.chi2 for c in every]
-    k_max = max([0] + [c.k for c in every])
-    dispersion = max(1.0, min(chi2_values) / max(problem.n_eff - k_max, 1.0))
+    singles = [*candidates.values()] + ([recalibration] if recalibration else [])
+    k_max = max([0] + [c.k for c in singles])
+    dispersion = max(1.0, min(
+        c.fit.chi2 / max(problem.n_eff - max(c.k, k_max), 1.0)
+        for c in [null, *singles, *others.values()]
+    ))  # fmt: skip
     sel = Selection(null, dispersion, math.log(max(problem.n_eff, 2.0)),
                     recalibration=recalibration if recalibration and recalibration.verified
                     else None, claim_threshold=config.claim_threshold)  # fmt: skip
