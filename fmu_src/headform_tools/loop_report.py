@@ -262,7 +262,16 @@ def markdown(result: LoopResult) -> str:
         names = ", ".join(f"`{n}`" for n in r["ambiguous_between"])
         lines.append(f"**Ambiguous**: {names} explain the data about equally well; none added.")
     else:
-        lines.append("**No effect**: nothing explains significantly more than the noise floor.")
+        refused = [e["name"] for e in r["effects_ranked"]
+                   if e["delta_bic"] < -stats["claim_threshold"]
+                   and not e.get("beats_recalibration", True)]  # fmt: skip
+        if refused:
+            lines.append(f"**No effect**: {', '.join(f'`{n}`' for n in refused)} explain(s) the "
+                         "data significantly but not by the margin more than the recalibration "
+                         "of the base model.")  # fmt: skip
+        else:
+            lines.append("**No effect**: nothing explains significantly more than the noise "
+                         "floor.")  # fmt: skip
     claimed = r.get("claimed_effects", [])
     lines += ["", "Claimed effects: " + (", ".join(f"`{n}`" for n in claimed) or "none") + "."]
     lines += ["", f"Remaining misfit: {stats['remaining_misfit']} (dispersion c = "
