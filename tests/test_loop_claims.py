@@ -22,6 +22,7 @@ from dataclasses import replace
 import pytest
 
 from headform_lab.effects import JOINT_NAMES, RECALIBRATION, effect
+from headform_lab.iso_mme import write_iso_mme
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import read_scalar_dataset
 from headform_lab.loop.driver import run_loop
@@ -163,3 +164,6 @@ def test_setup_is_read_from_sidecar_scalar_column_and_unknown_keys_are_noted(tmp
     data = read_scalar_dataset(folder)
     assert [t.conditions.setup for t in data.tests] == [SETUP_A, ""]
     assert effect("support_compliance@no_setup").setup == ""
+    write_iso_mme(tmp_path / "mme" / "b", replace(test, name="b"))
+    write_iso_mme(tmp_path / "mme" / "c", _with_setup([replace(test, name="c")], "")[0])
+    assert [t.conditions.setup for t in read_dataset(tmp_path / "mme")] == [SETUP_A, ""]
