@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from headform.params import DropConditions, preset
+from headform.params import DropConditions, HeadformParams, preset
 from solver_helpers import cached_drop
 
 REFERENCE = Path(__file__).parent / "reference" / "calculix_reference.csv"
@@ -55,6 +55,11 @@ def calculix_penalty_factor() -> float:
     return CALCULIX_PENALTY_PA_PER_M * layer_h / confined
 
 
+def calculix_params(mesh: str = "default") -> HeadformParams:
+    """The adult headform with the CalculiX deck's skin and contact law, on a named mesh."""
+    return preset("adult", mesh=mesh, contact_stiffness_factor=calculix_penalty_factor(), **SKIN)
+
+
 def test_the_reference_file_has_both_meshes() -> None:
     assert len(reference_rows("seed")) == 4
     assert len(reference_rows("seed_tilted")) == 4
@@ -66,7 +71,7 @@ def test_default_mesh_agrees_with_calculix(row: dict[str, float]) -> None:
     """Measured: 376 mm 252.7 g / 1203 against 249.0 / 1217 (+1.5 / -1.2 %); 500 mm 317.5 /
     1897 against 308.0 / 1908 (+3.1 / -0.6 %); 950 mm 518.0 / 5409 against 503.9 / 5377
     (+2.8 / +0.6 %)."""
-    params = preset("adult", contact_stiffness_factor=calculix_penalty_factor(), **SKIN)
+    params = calculix_params()
     r = cached_drop(params, DropConditions(drop_height_m=row["drop_height_m"], gap_m=0.0002))
     assert r.peak_g == pytest.approx(row["peak_g"], rel=0.035)
     assert r.hic36 == pytest.approx(row["hic36"], rel=0.05)
@@ -80,9 +85,7 @@ def test_seed_mesh_agrees_with_calculix_tilted(row: dict[str, float]) -> None:
     249.2 / 1222 (-0.9 / -4.8 %); 500 mm 306.5 / 1867 against 311.8 / 1944 (-1.7 / -4.0 %);
     880 mm 475.6 / 4627 against 478.8 / 4826 (-0.7 / -4.1 %); 950 mm 509.7 / 5216 against
     507.7 / 5473 (+0.4 / -4.7 %)."""
-    params = preset(
-        "adult", mesh="seed", contact_stiffness_factor=calculix_penalty_factor(), **SKIN
-    )
+    params = calculix_params("seed")
     conditions = DropConditions(
         drop_height_m=row["drop_height_m"], gap_m=0.0002, impact_angle_deg=row["impact_angle_deg"]
     )
@@ -100,9 +103,7 @@ def test_the_vertical_seed_drop_is_singular_for_one_point_elements() -> None:
     assert abs(tilted["peak_g"] / vertical["peak_g"] - 1.0) < 0.02
     peaks = {}
     for mesh in ("seed", "default"):
-        params = preset(
-            "adult", mesh=mesh, contact_stiffness_factor=calculix_penalty_factor(), **SKIN
-        )
+        params = calculix_params(mesh)
         peaks[mesh] = [
             cached_drop(
                 params, DropConditions(drop_height_m=0.376, gap_m=0.0002, impact_angle_deg=a)
