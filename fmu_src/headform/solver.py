@@ -78,7 +78,6 @@ def stable_time_step_s(
     return TIME_STEP_SAFETY * 2.0 / omega_max * scale
 
 
-@functools.lru_cache(maxsize=16)
 def skin_discretisation(
     inner_radius_m: float,
     outer_radius_m: float,
@@ -86,8 +85,8 @@ def skin_discretisation(
     divisions: int | None = None,
     layers: int | None = None,
 ) -> tuple[SkinMesh, np.ndarray, np.ndarray, np.ndarray]:
-    """The skin mesh and its element reference quantities (Bbar, V0, hourglass moments hx), cached
-    per geometry (sweeps and batch runs reuse them; the arrays are read-only)."""
+    """The skin mesh and its element reference quantities (Bbar, V0, hourglass moments hx),
+    read-only (:func:`mesh_setup` caches them per geometry)."""
     mesh = build_skin_mesh(inner_radius_m, outer_radius_m, level, divisions, layers)
     arrays = (mesh.nodes_m, mesh.hexes, *reference_quantities(mesh.nodes_m, mesh.hexes))
     for a in arrays:
