@@ -214,6 +214,43 @@ def lab_processing(
     return settings.gain * y + np.asarray(settings.offset_g)
 
 
+def record_chain_change(
+    record_g: np.ndarray,
+    sample_rate_hz: float,
+    record_filter: str,
+    settings: ChainSettings | None = None,
+) -> np.ndarray:
+    """A measurement chain's change from the declared one applied to a record already processed
+    by the declared chain (a reference record, :mod:`headform_lab.loop.pairing`), with
+    ``record_filter`` the class the record is filtered to as analysed.
+
+    The mount resonance is applied in the frequency domain (its exact transmissibility on the
+    zero-padded record; the filters are linear and time-invariant, so it commutes with them);
+    a laboratory filter of a lower class than ``record_filter`` is applied to the record (the
+    cascade of the two is the lower class within its pass band); one of a higher class, or
+    none, cannot be undone from the record and leaves it as it is; then the gain and the
+    offset.
+    """
+    settings = settings or ChainSettings()
+    y = record_g
+    if settings.resonance_hz is not None:
+        n = y.shape[0]
+        f = np.fft.rfftfreq(2 * n, 1.0 / sample_rate_hz)
+        s = 2j * math.pi * f
+        w = 2.0 * math.pi * settings.resonance_hz
+        c = 2.0 * settings.resonance_damping_ratio * w
+        h = (c * s + w * w) / (s * s + c * s + w * w)
+        y = np.fft.irfft(np.fft.rfft(y, 2 * n, axis=0) * h[:, None], 2 * n, axis=0)[:n]
+    lab = settings.lab_filter
+    if lab not in (None, "none", record_filter) and (
+        record_filter == "none" or int(lab[3:]) < int(record_filter[3:])
+    ):
+        y = fast_cfc_filter(y, sample_rate_hz, int(lab[3:]))
+    if settings.gain == 1.0 and not any(settings.offset_g):
+        return y
+    return settings.gain * y + np.asarray(settings.offset_g)
+
+
 def fast_cfc_filter(signal: np.ndarray, sample_rate_hz: float, cfc: int) -> np.ndarray:
     """:func:`headform.filters.cfc_filter` (constant end extension), evaluated as a cached
     linear operator for records up to 2500 samples (the filter is linear in the signal)."""

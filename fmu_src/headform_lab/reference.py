@@ -188,7 +188,7 @@ def run_with_reference(
     ``reference_calibration``."""
     config = (config or LoopConfig()).validate()
     values, calibration = calibrate_base(reference, config)
-    result = run_loop(data, replace(config, base_params=tuple(values.items())))
+    result = run_loop(data, replace(config, base_params=tuple(values.items())), reference)
     result.report["reference_calibration"] = calibration
     return result
 

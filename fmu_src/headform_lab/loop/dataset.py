@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from headform_lab.effects import (
     fast_cfc_filter,
     lab_processing,
     noise_bandwidth_fraction,
+    record_chain_change,
     sample_splines,
     sampled_trace,
 )
@@ -218,6 +220,14 @@ class Case:
     onset_fraction: float = ONSET_FRACTION
     axis_mask: np.ndarray = field(default_factory=lambda: np.ones(3, dtype=bool))
     notes: tuple[str, ...] = ()
+    anchor: Callable[[np.ndarray], np.ndarray] | None = None
+    """The paired reference's mismatch to the base model, in model time
+    (:class:`headform_lab.loop.pairing.Anchor`); subtracted from every model output."""
+
+    @property
+    def analysed_filter(self) -> str:
+        """The filter class of the record as the loop analyses it."""
+        return f"CFC{self.analysis_cfc}" if self.analysis_cfc else self.conditions.filter
 
     @property
     def speed_m_per_s(self) -> float:
@@ -249,13 +259,20 @@ class Problem:
         settings: ChainSettings | None = None,
     ) -> np.ndarray:  # fmt: skip
         """Model chain output for test i on its sample instants (zero on the axes the test did
-        not record, as the measured record is)."""
+        not record, as the measured record is); for a test paired with a reference record,
+        minus the reference's mismatch (:mod:`headform_lab.loop.pairing`): the reference record
+        as the model sees it, to which the chain change of ``settings`` then applies
+        (:func:`~headform_lab.effects.record_chain_change`)."""
         c = self.cases[i]
         fs = c.conditions.sample_rate_hz
         y = sample_splines(splines, weights, c.time_s, shift_s)
-        y = lab_processing(y, fs, c.conditions.filter, settings)
+        y = lab_processing(y, fs, c.conditions.filter, None if c.anchor else settings)
         if c.analysis_cfc is not None:
             y = fast_cfc_filter(y, fs, c.analysis_cfc)
+        if c.anchor is not None:
+            y = y - c.anchor(c.time_s - shift_s)
+            if settings is not None:
+                y = record_chain_change(y, fs, c.analysed_filter, settings)
         if not c.axis_mask.all():
             y = y * c.axis_mask
         return y

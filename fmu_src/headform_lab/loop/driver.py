@@ -14,20 +14,27 @@ from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import ScalarDataset, load_dataset, set_up
 from headform_lab.loop.errors import scalar_errors, series_errors
 from headform_lab.loop.fitting import fit_candidates, null_candidate
-from headform_lab.loop.report import LoopResult, build_result
+from headform_lab.loop.pairing import pair
+from headform_lab.loop.report import LoopResult, build_result, jsonable
 from headform_lab.loop.selection import select
 from headform_lab.loop.simulation import simulation_count
 from headform_lab.records import MeasuredTest
 
 
 def run_loop(
-    data: list[MeasuredTest] | ScalarDataset, config: LoopConfig | None = None
+    data: list[MeasuredTest] | ScalarDataset,
+    config: LoopConfig | None = None,
+    reference: list[MeasuredTest] | ScalarDataset | None = None,
 ) -> LoopResult:
-    """Run the loop on a data set (see :mod:`headform_lab.loop`)."""
+    """Run the loop on a data set (see :mod:`headform_lab.loop`); with ``reference`` (drops
+    declared free of effects) every test that has a matching reference test is predicted as
+    that record plus the model's change (:mod:`headform_lab.loop.pairing`), and the report
+    gains ``pairing``."""
     config = (config or LoopConfig()).validate()
     t_start = time.perf_counter()
     sims_start = simulation_count()
     problem = set_up(data, config)
+    pairing = None if reference is None else pair(problem, reference, config)
     null = null_candidate(problem, config)
     names = [n for n in config.effects if not problem.scalar or effect(n).scalar_identifiable]
     skipped = [n for n in config.effects if n not in names]
@@ -39,8 +46,11 @@ def run_loop(
     extra = fit_candidates(problem, extra_names, null, replace(config, verify_top=None))
     selection = select(problem, null, fits, config, extra)
     failures = {**fits.failures, **extra.failures}
-    return build_result(problem, data, config, selection, skipped, failures, sims_start,
-                        t_start)  # fmt: skip
+    result = build_result(problem, data, config, selection, skipped, failures, sims_start,
+                          t_start)  # fmt: skip
+    if pairing is not None:
+        result.report["pairing"] = jsonable(pairing)
+    return result
 
 
 def setup_candidates(names: list[str], setups: tuple[str, ...]) -> list[str]:

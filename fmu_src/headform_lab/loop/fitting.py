@@ -325,7 +325,7 @@ def measurement_predict(problem: Problem, fx: Effect) -> Predict:
 
     def predict(i: int, u: np.ndarray, s: float) -> np.ndarray:
         settings = fx.chain(fx.values(u))
-        if settings.resonance_hz is None:
+        if settings.resonance_hz is None or problem.cases[i].anchor is not None:
             return problem.output(i, [base[i]], np.ones(1), s, settings)
         spline = mounted_spline(*aa[i], settings)
         return problem.output(i, [spline], np.ones(1), s, replace(settings, resonance_hz=None))
