@@ -1,8 +1,13 @@
-"""The reference series (headform_lab.reference) on data of the independent generator (a rigid
-sphere on a Hunt-Crossley contact, not the FE solver): the base model recalibrated on an
-effect-free reference series of the same generator, then the loop on a data set with one hidden
-effect, and on an effect-free control. Expectations the loop does not meet today are strict
-expected failures, with what it does instead as their reason."""
+"""The reference series (headform_lab.reference, headform_lab.loop.pairing) on data of the
+independent generator (a rigid sphere on a Hunt-Crossley contact, not the FE solver): the base
+model recalibrated on an effect-free reference series of the same generator, then the loop on a
+data set with one hidden effect, and on an effect-free control, each test predicted as its
+paired reference record plus the model's change.
+
+Without the pairing (the model's own prediction against the data) the other model form's pulse
+shape swamped the effect: the gain was ambiguous with a drop height, the drop height was not
+claimed, and the viscoelastic effect was claimed on the control (its peak error 3.3 -> 10.9 %).
+The whole library on eleven sets of two generators: examples/loop_independent_study.py."""
 
 from __future__ import annotations
 
@@ -36,19 +41,23 @@ SERIES = (
 EFFECTS = ("sensor_gain_error", "drop_height_error", "support_compliance")
 """Three effects with clear signatures (proportional, delta-v, pulse length), to keep the cost
 low; the viscoelastic effect is tried on its own below."""
-CONFIG = LoopConfig(effects=EFFECTS)
+CONFIG = LoopConfig(effects=EFFECTS, joint=False)
 
 
 @pytest.fixture(scope="module")
 def calibrated() -> tuple[dict[str, float], dict]:
-    reference = independent_dataset(None, tests=SERIES, seed=11)
-    return calibrate_base(reference, CONFIG)
+    return calibrate_base(_reference(0.005), CONFIG)
+
+
+def _reference(pre_s: float):
+    return independent_dataset(None, tests=SERIES, seed=11, pre_trigger_s=pre_s)
 
 
 def _run(hidden: str | None, calibrated, config: LoopConfig = CONFIG, pre_s: float = 0.005):
     data = independent_dataset(hidden, tests=SERIES, seed=3, pre_trigger_s=pre_s)
     values, _ = calibrated
-    return run_loop(data, replace(config, base_params=tuple(values.items()))).report
+    return run_loop(data, replace(config, base_params=tuple(values.items())),
+                    _reference(pre_s)).report  # fmt: skip
 
 
 def test_calibration_moves_the_base_within_bounds_and_reduces_the_reference_error(
@@ -75,10 +84,17 @@ def test_calibration_moves_the_base_within_bounds_and_reduces_the_reference_erro
         assert set(t["before"]) == set(t["after"]) >= {"peak_pct", "hic36_pct", "nrmse"}
 
 
-def test_control_with_a_reference_claims_nothing(calibrated) -> None:
-    r = _run(None, calibrated)
-    assert r["decision"] == "none" and r["effect"] is None
+@pytest.mark.parametrize("pre_s", [0.005, 0.001])
+def test_control_with_a_reference_claims_nothing_and_its_noise_is_the_floor(
+    calibrated, pre_s
+) -> None:
+    r = _run(None, calibrated, pre_s=pre_s)
+    assert r["decision"] == "none" and r["effect"] is None and r["claimed_effects"] == []
     assert r["config"]["base_params"] == calibrated[0]
+    # the paired prediction leaves only the two records' noise: chi2 per degree of freedom 1
+    assert r["statistics"]["dispersion"] < 1.2
+    assert [p["test"] for p in r["pairing"]["pairs"]] == [s.name for s in SERIES]
+    assert all(t["noise_floor"]["source"] for t in r["per_test"])
 
 
 @pytest.mark.parametrize("pre_s", [0.005, 0.001])
@@ -91,36 +107,24 @@ def test_support_compliance_is_named_and_halves_the_peak_error(calibrated, pre_s
     assert fitted == pytest.approx(1.4e-8, rel=0.5)  # the hidden 1.4e-8 m/N
 
 
-def test_a_1_ms_pre_trigger_is_read_and_the_control_claims_nothing(calibrated) -> None:
-    r = _run(None, calibrated, pre_s=0.001)
-    assert r["decision"] == "none"
-    assert all(t["noise_floor"]["source"] for t in r["per_test"])
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: ambiguous between drop_height_error (-53 mm, dBIC -69, leave-one-out -23) and "
-    "sensor_gain_error (0.932 for the hidden 0.95, dBIC -63, leave-one-out -12): the base's "
-    "remaining shape mismatch (dispersion ~780) leaves the two amplitude effects apart by less "
-    "than the ambiguity margin"))  # fmt: skip
-def test_sensor_gain_error_is_named(calibrated) -> None:
+def test_sensor_gain_error_is_named_with_its_size(calibrated) -> None:
+    # a measurement effect acts on the paired reference record itself: exact for a gain
     r = _run("sensor_gain_error", calibrated)
-    assert r["effect"] == "sensor_gain_error"
-    assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+    assert r["effect"] == "sensor_gain_error" and r["claimed_effects"] == ["sensor_gain_error"]
+    assert r["effects_ranked"][0]["parameters"]["gain"] == pytest.approx(0.95, abs=0.003)
+    assert r["error_after"]["peak_pct"] <= 0.2 * r["error_before"]["peak_pct"]
+    assert r["statistics"]["dispersion"] < 1.2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: nothing claimed: drop height fitted -40 mm (hidden -25 mm) with dBIC -32 but "
-    "leave-one-out +9; the gain (0.958) explains it almost as well"))  # fmt: skip
 def test_drop_height_error_is_named(calibrated) -> None:
     r = _run("drop_height_error", calibrated)
     assert r["effect"] == "drop_height_error"
     assert r["error_after"]["peak_pct"] <= 0.5 * r["error_before"]["peak_pct"]
+    # the model's peak grows faster with speed than the sphere's: it needs a smaller offset
+    fitted = r["effects_ranked"][0]["parameters"]["drop_height_offset_m"]
+    assert -0.035 < fitted < -0.008  # the hidden -25 mm
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: relative to the peak/HIC-recalibrated base the viscoelastic effect still fits "
-    "the other model form's pulse shape (G1 x0.84, tau x0.59, dBIC -97, leave-one-out -35) "
-    "and is claimed on the effect-free control (its peak error 3.3 -> 10.9 %)"))  # fmt: skip
 def test_control_claims_nothing_with_the_viscoelastic_effect_in_the_library(calibrated) -> None:
     r = _run(None, calibrated, LoopConfig(effects=("skin_viscoelasticity",)))
     assert r["decision"] == "none"
@@ -168,3 +172,7 @@ def test_run_with_reference_adds_the_calibration_to_the_report() -> None:
     data = independent_dataset("sensor_gain_error", tests=one, seed=6)
     r = run_with_reference(data, ref, LoopConfig(effects=("sensor_gain_error",))).report
     assert r["reference_calibration"]["after"] == r["config"]["base_params"]
+    assert r["pairing"]["pairs"] == [{"test": "adult_0500", "references": ["adult_0500"]}]
+    # one test leaves nothing to leave out: the gain is significant but cannot be claimed
+    gain = r["effects_ranked"][0]
+    assert gain["delta_bic"] < -100.0 and gain["delta_loo"] is None and r["effect"] is None

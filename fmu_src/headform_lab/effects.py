@@ -296,6 +296,10 @@ class EffectParameter:
     scale: float
     log: bool = False
     choices: tuple[str, ...] = ()
+    tolerance: float = 0.0
+    """The smallest change from the null setting that is a finding (parameter units; a log
+    parameter: the change of its logarithm): the tolerance of the thing it changes (a drop
+    height's, an accelerometer calibration's). 0: every change."""
 
     def value(self, u: float) -> float:
         return self.center * math.exp(self.scale * u) if self.log else self.center + self.scale * u
@@ -424,6 +428,26 @@ class Effect:
         all but the :attr:`declared_choice` when it is the same for every test."""
         declared = {self.declared_choice(c) for c in conditions} if self.declared_choice else set()
         return [i for i, choice in enumerate(self.parameters[0].choices) if declared != {choice}]
+
+    def within_tolerance(self, u: np.ndarray) -> list[str]:
+        """Names of the effects (this one, or the components of a pair) whose fitted change is
+        within the tolerance of every parameter that declares one (an effect without a null
+        setting is never within it)."""
+        parts = self.components or (self,)
+        out, start = [], 0
+        for fx in parts:
+            values = fx.values(np.asarray(u[start : start + fx.n_parameters]))
+            start += fx.n_parameters
+            tolerant = [p for p in fx.parameters if p.tolerance > 0.0]
+            if not fx.has_null or not tolerant:
+                continue
+            change = [
+                abs(math.log(values[p.name] / p.center)) if p.log
+                else abs(values[p.name] - p.center) for p in tolerant
+            ]  # fmt: skip
+            if all(c <= p.tolerance for c, p in zip(change, tolerant, strict=True)):
+                out.append(fx.name)
+        return out
 
     def at_bound(self, u: np.ndarray) -> list[str]:
         """Names of the continuous parameters that ended at a bound of their range."""
@@ -570,8 +594,10 @@ EFFECTS: dict[str, Effect] = {
             name="skin_viscoelasticity",
             kind="model",
             parameters=(
-                EffectParameter("relaxation_modulus_factor", 1.0, math.log(2.0), log=True),
-                EffectParameter("relaxation_time_factor", 1.0, math.log(4.0), log=True),
+                EffectParameter("relaxation_modulus_factor", 1.0, math.log(2.0), log=True,
+                                tolerance=0.05),
+                EffectParameter("relaxation_time_factor", 1.0, math.log(4.0), log=True,
+                                tolerance=0.1),
             ),
             description="skin rate dependence: the Prony branch's modulus G1 scaled 0.5x..2x and "
             "its relaxation time tau 0.25x..4x (0.11..1.8 ms around the calibrated 0.44 ms: the "
@@ -589,7 +615,8 @@ EFFECTS: dict[str, Effect] = {
         Effect(
             name="skin_stiffness_shift",
             kind="model",
-            parameters=(EffectParameter("stiffness_factor", 1.0, math.log(1.5), log=True),),
+            parameters=(EffectParameter("stiffness_factor", 1.0, math.log(1.5), log=True,
+                                        tolerance=0.03),),
             description="skin hyperelastic stiffness shift (temperature): C10 and C01 scaled "
             "together (0.67x..1.5x)",
             signatures="peak up and pulse shorter (or down and longer) at every speed, roughly "
@@ -603,7 +630,8 @@ EFFECTS: dict[str, Effect] = {
         Effect(
             name="support_compliance",
             kind="model",
-            parameters=(EffectParameter("support_compliance_m_per_n", 0.0, 1.0e-8),),
+            parameters=(EffectParameter("support_compliance_m_per_n", 0.0, 1.0e-8,
+                                        tolerance=SUPPORT_RIGID_BELOW_M_PER_N),),
             description="compliant support under the plate: 5 kg plate mass (the solver's "
             "default) on an undamped spring of compliance 0..2e-8 m/N (stiffness >= 5e7 N/m)",
             signatures="softer, longer pulse whose loss grows with impact speed; a plate mode "
@@ -618,7 +646,7 @@ EFFECTS: dict[str, Effect] = {
         Effect(
             name="friction",
             kind="model",
-            parameters=(EffectParameter("friction_coefficient", 0.41, 0.3),),
+            parameters=(EffectParameter("friction_coefficient", 0.41, 0.3, tolerance=0.05),),
             description="skin-plate Coulomb friction coefficient (0.11..0.77; declared 0.41)",
             signatures="in oblique drops the lateral (body x) channel and the rotation; in "
             "vertical drops the contact patch's spreading (peak)",
@@ -631,7 +659,7 @@ EFFECTS: dict[str, Effect] = {
         Effect(
             name="drop_height_error",
             kind="model",
-            parameters=(EffectParameter("drop_height_offset_m", 0.0, 0.06),),
+            parameters=(EffectParameter("drop_height_offset_m", 0.0, 0.06, tolerance=0.002),),
             description="actual drop height = declared + one offset for the series (-60..+60 mm)",
             signatures="integral of the acceleration (delta-v) differs from the declared impact "
             "speed by the same height offset in every test: relatively more at low heights",
@@ -646,8 +674,8 @@ EFFECTS: dict[str, Effect] = {
             name="impact_misalignment",
             kind="model",
             parameters=(
-                EffectParameter("tilt_deg", 0.0, 6.0),
-                EffectParameter("spin_rad_per_s", 0.0, 15.0),
+                EffectParameter("tilt_deg", 0.0, 6.0, tolerance=0.5),
+                EffectParameter("spin_rad_per_s", 0.0, 15.0, tolerance=1.0),
             ),
             description="headform axis tilted from the declared angle about y (-6..6 deg) and a "
             "spin about y at impact (-15..15 rad/s), the same in every test",
@@ -663,7 +691,7 @@ EFFECTS: dict[str, Effect] = {
         Effect(
             name="sensor_gain_error",
             kind="measurement",
-            parameters=(EffectParameter("gain", 1.0, 0.1),),
+            parameters=(EffectParameter("gain", 1.0, 0.1, tolerance=0.02),),
             description="accelerometer sensitivity error: every axis times one gain (0.7..1.3)",
             signatures="residual proportional to the signal at every speed and axis; delta-v "
             "ratio equal in every test; no pre-trigger or spectral signature",
@@ -675,9 +703,9 @@ EFFECTS: dict[str, Effect] = {
             name="sensor_offset",
             kind="measurement",
             parameters=(
-                EffectParameter("offset_x_g", 0.0, 1.0),
-                EffectParameter("offset_y_g", 0.0, 1.0),
-                EffectParameter("offset_z_g", 0.0, 1.0),
+                EffectParameter("offset_x_g", 0.0, 1.0, tolerance=0.1),
+                EffectParameter("offset_y_g", 0.0, 1.0, tolerance=0.1),
+                EffectParameter("offset_z_g", 0.0, 1.0, tolerance=0.1),
             ),
             description="zero offset of each accelerometer axis (-50..50 g)",
             signatures="non-zero pre-trigger and tail level, constant through the record and "

@@ -293,6 +293,8 @@ def _loop_with_reference(args: argparse.Namespace, effects: tuple[str, ...] | No
           + ", ".join(f"{k} {v:.4g}" for k, v in cal["after"].items())
           + f" (peak error {cal['error_before']['peak_pct']:.3g} -> "
           f"{cal['error_after']['peak_pct']:.3g} %)")  # fmt: skip
+    paired = r["pairing"].get("pairs", [])
+    print(f"{len(paired)} tests predicted from their paired reference record + the model's change")
     verdict = r["effect"] or r["decision"]
     print(f"{r['data']['n_tests']} tests: {verdict}; peak error "
           f"{r['error_before']['peak_pct']:.3g} -> {r['error_after']['peak_pct']:.3g} %; "
@@ -377,7 +379,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="surrogate corrections after the first verification (default 2)")
     lp.add_argument("--reference", metavar="REF_DIR", default=None,
                     help="effect-free reference drops (same formats): recalibrate the base "
-                         "model's viscoelastic skin constants on them first")  # fmt: skip
+                         "model's viscoelastic skin constants on them first, then predict "
+                         "each test as its paired reference record plus the model's "
+                         "change")  # fmt: skip
     lp.set_defaults(func=cmd_loop)
     return parser
 

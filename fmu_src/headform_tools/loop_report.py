@@ -241,7 +241,15 @@ def markdown(result: LoopResult) -> str:
     lines.append(f"Data: {data['kind']}, {data['n_tests']} tests.")
     if data["kind"] == "scalar":
         lines += ["", "Sources:", ""] + [f"- {s}" for s in data["sources"]]
-    lines += ["", "The base model against the data (before any effect):", ""]
+    pairing = r.get("pairing")
+    if pairing and pairing["paired"]:
+        lines += ["", "Each test is predicted as its paired reference record plus the model's "
+                  "change (" + ", ".join(f"{p['test']} <- {' + '.join(p['references'])}"
+                                         for p in pairing["pairs"]) + "); unpaired (the model's "
+                  f"own prediction): {', '.join(pairing['unpaired']) or 'none'}."]  # fmt: skip
+        lines += ["", "The reference-anchored base against the data (before any effect):", ""]
+    else:
+        lines += ["", "The base model against the data (before any effect):", ""]
     lines += [f"- {m['finding']}." for m in r["base_mismatch"].values()]
     lines.append("")
     lines += _recalibration_lines(r)

@@ -189,7 +189,8 @@ def _candidate_entry(
     extra: dict[str, object] = {}
     if fx.components:
         extra = {"components": [f.name for f in fx.components],
-                 "delta_bic_vs_components": sel.dbic_vs_components(c)}  # fmt: skip
+                 "delta_bic_vs_components": sel.dbic_vs_components(c),
+                 "within_tolerance": fx.within_tolerance(c.fit.u)}  # fmt: skip
     if fx.setup is not None:
         extra = {"setup": fx.setup}
     return {

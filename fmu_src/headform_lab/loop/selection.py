@@ -12,7 +12,12 @@ Two rules beyond the single effects' BIC and leave-one-out:
 - **a pair** (:data:`headform_lab.effects.JOINT_EFFECTS`) is named when it is claimable itself
   (dBIC and dLOO below ``-claim_threshold``, inside its range, beating the recalibration) and its
   dBIC is at least ``claim_threshold`` below that of each of its two effects alone and below
-  the best single claim's: the data ask for both.
+  the best single claim's, and each of its two effects is beyond its tolerance
+  (:attr:`headform_lab.effects.EffectParameter.tolerance`): the data ask for both. The last
+  rule is what keeps a model-form difference in one effect's response from being named as a
+  second effect: with a reference series, a drop-height error of another model form was fitted
+  better with a gain of 0.989 beside it (1.1 %, within an accelerometer calibration's
+  tolerance).
 """
 
 from __future__ import annotations
@@ -174,6 +179,7 @@ def _select_pair(
         versus = sel.dbic_vs_components(cand)
         if (cand.verified and dbic(cand) < -thr and sel.dloo(cand) is not None
                 and sel.dloo(cand) < -thr and not sel.at_bound(cand)
+                and not effect(cand.name).within_tolerance(cand.fit.u)
                 and sel.beats_recalibration(cand) and versus is not None and versus < -thr
                 and dbic(cand) - best_single < -thr):  # fmt: skip
             sel.decision, sel.chosen, sel.ambiguous_with = "effect", cand, []
@@ -181,9 +187,12 @@ def _select_pair(
 
 
 def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
-         config: LoopConfig) -> float:  # fmt: skip
-    """Sum over tests of the chi-square of test i predicted by the effect fitted without it."""
+         config: LoopConfig) -> float | None:  # fmt: skip
+    """Sum over tests of the chi-square of test i predicted by the effect fitted without it
+    (None for a single test: nothing is left to fit on, so nothing can be claimed)."""
     n = len(problem.cases)
+    if n < 2:
+        return None
     total = 0.0
     for i in range(n):
         others = [j for j in range(n) if j != i]
