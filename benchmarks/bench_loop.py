@@ -3,11 +3,13 @@
 Run: ``.venv/bin/python benchmarks/bench_loop.py [--effect NAME] [--pre-trigger-s S]``. The data
 and the reference series come from the independent generator (``headform_lab.independent``: a
 rigid sphere on a Hunt-Crossley contact, not the FE solver), the issue's series (adult 376 /
-500 / 880 / 950 mm, child 376 mm, 20 kHz, three axes). The loop runs with its full effect
-library (``LoopConfig()``: every effect, the declared pairs, the set-up variants) on the default
-14 x 2 mesh, the mesh its fits use: a loop simulation is one drop per candidate and design point,
-and the converged mesh would cost about 15 times as much. Printed: the reference calibration's
-and the loop's wall time, the simulations each ran, and the load average (the machine is shared).
+500 / 880 / 950 mm, child 376 mm, 20 kHz, three axes). The loop predicts each test from its
+paired reference record plus the model's change (``headform_lab.loop.pairing``) and runs with
+its full effect library (``LoopConfig()``: every effect, the declared pairs, the set-up
+variants) on the default 14 x 2 mesh, the mesh its fits use: a loop simulation is one drop per
+candidate and design point, and the converged mesh would cost about 15 times as much. Printed:
+the reference calibration's and the loop's wall time, the simulations each ran, and the load
+average (the machine is shared).
 Numba's compilation is excluded: one drop runs first.
 """
 
@@ -43,7 +45,7 @@ def main() -> None:
     values, _ = calibrate_base(reference, config)
     calibration_s, n1 = time.perf_counter() - start, simulation_count()
     start = time.perf_counter()
-    report = run_loop(data, replace(config, base_params=tuple(values.items()))).report
+    report = run_loop(data, replace(config, base_params=tuple(values.items())), reference).report
     loop_s = time.perf_counter() - start
     print(
         json.dumps(

@@ -49,12 +49,12 @@ REFERENCE_SEED, DATA_SEED = 11, 3
 
 def run_set(
     generator: str, hidden: str | None, pre_trigger_s: float, base: dict[str, float],
-    reference: list[MeasuredTest],
+    reference: list[MeasuredTest], config: LoopConfig,
 ) -> dict[str, object]:  # fmt: skip
     """One data set through the loop relative to the calibrated base and the reference."""
     data = GENERATORS[generator](hidden, seed=DATA_SEED, pre_trigger_s=pre_trigger_s)
     t0 = time.perf_counter()
-    r = run_loop(data, replace(LoopConfig(), base_params=tuple(base.items())), reference).report
+    r = run_loop(data, replace(config, base_params=tuple(base.items())), reference).report
     best = r["effects_ranked"][0] if r["effects_ranked"] else {}
     return {
         "hidden": hidden,
@@ -76,23 +76,26 @@ def run_set(
 def run_study(
     out_dir: Path = DEFAULT_OUT, generators: tuple[str, ...] = tuple(GENERATORS),
     pre_triggers_s: tuple[float, ...] = PRE_TRIGGERS_S, show_plot: bool = False,
+    hidden_effects: tuple[str, ...] = EFFECT_NAMES, config: LoopConfig | None = None,
 ) -> dict[str, object]:  # fmt: skip
-    """Run the study (see the module) and write it; returns the study dict."""
-    study: dict[str, object] = {"series": [], "effects": list(EFFECT_NAMES)}
+    """Run the study (see the module) and write it; returns the study dict. ``hidden_effects``
+    and ``config`` (the loop's library; default the full one) shorten it for a test."""
+    config = config or LoopConfig()
+    study: dict[str, object] = {"series": [], "effects": list(config.effects)}
     for generator in generators:
         for pre in pre_triggers_s:
             reference = GENERATORS[generator](None, seed=REFERENCE_SEED, pre_trigger_s=pre)
             t0 = time.perf_counter()
-            base, calibration = calibrate_base(reference, LoopConfig())
+            base, calibration = calibrate_base(reference, config)
             series = {
                 "generator": generator, "pre_trigger_s": pre, "calibrated": base,
                 "calibration_at_bound": calibration["at_bound"],
                 "calibration_s": time.perf_counter() - t0, "sets": [],
             }  # fmt: skip
             study["series"].append(series)
-            for hidden in (None, *EFFECT_NAMES):
+            for hidden in (None, *hidden_effects):
                 try:
-                    entry = run_set(generator, hidden, pre, base, reference)
+                    entry = run_set(generator, hidden, pre, base, reference, config)
                 except Exception as exc:  # noqa: BLE001 - a failed set is a finding; keep going
                     entry = {"hidden": hidden, "error": f"{type(exc).__name__}: {exc}",
                              "traceback": traceback.format_exc(limit=3)}  # fmt: skip
@@ -124,7 +127,8 @@ def markdown(study: dict[str, object]) -> str:
              "Made by `examples/loop_independent_study.py` (see its docstring). Each test is "
              "predicted as its paired reference record plus the model's change. Errors: mean "
              "over the five tests of |peak error| (%) and NRMSE of the resultant, before (the "
-             "reference-anchored base) and after (the named effect, or the base).", ""]  # fmt: skip
+             "reference-anchored base) and after (the named effect, or the base); NRMSE 3 axes: "
+             "of the three channels' vector difference.", ""]  # fmt: skip
     for series in study["series"]:
         c = summary(series)
         lines += [
@@ -135,12 +139,12 @@ def markdown(study: dict[str, object]) -> str:
             f"sets: {c['failed']}. Reference calibration {series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
             "| hidden effect | named | claimed | peak % before -> after | NRMSE before -> after "
-            "| fitted | loop s |",
-            "|---|---|---|---|---|---|---|",
+            "| NRMSE 3 axes before -> after | fitted | loop s |",
+            "|---|---|---|---|---|---|---|---|",
         ]  # fmt: skip
         for s in series["sets"]:
             if "error" in s:
-                lines.append(f"| {s['hidden']} | failed: {s['error']} | | | | | |")
+                lines.append(f"| {s['hidden']} | failed: {s['error']} | | | | | | |")
                 continue
             b, a = s["error_before"], s["error_after"]
             fitted = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
@@ -150,7 +154,8 @@ def markdown(study: dict[str, object]) -> str:
             lines.append(
                 f"| {s['hidden'] or 'none (control)'} | {s['named'] or 'none'}{mark} | "
                 f"{', '.join(s['claimed']) or '-'} | {b['peak_pct']:.2f} -> {a['peak_pct']:.2f} | "
-                f"{b['nrmse']:.3f} -> {a['nrmse']:.3f} | {fitted} | {s['loop_s']:.0f} |"
+                f"{b['nrmse']:.3f} -> {a['nrmse']:.3f} | "
+                f"{b['nrmse_axes']:.3f} -> {a['nrmse_axes']:.3f} | {fitted} | {s['loop_s']:.0f} |"
             )
         lines.append("")
     return "\n".join(lines) + "\n"

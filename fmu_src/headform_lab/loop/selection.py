@@ -71,6 +71,11 @@ class Selection:
     def dloo(self, c: Candidate) -> float | None:
         return None if c.loo_chi2 is None else (c.loo_chi2 - self.null.fit.chi2) / self.dispersion
 
+    def predictive_score(self, c: Candidate) -> float:
+        """dLOO where the leave-one-out was run, else dBIC (what the ambiguity compares)."""
+        loo = self.dloo(c)
+        return self.dbic(c) if loo is None else loo
+
     @staticmethod
     def at_bound(c: Candidate) -> list[str]:
         return effect(c.name).at_bound(c.fit.u)
@@ -138,7 +143,7 @@ def select(
          if c.verified and dbic(c) < -config.claim_threshold
          and dloo(c) is not None and dloo(c) < -config.claim_threshold
          and sel.beats_recalibration(c)),
-        key=lambda c: bool(at_bound(c)),
+        key=lambda c: (bool(at_bound(c)), dloo(c)),
     )  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
     if sel.claimable:
@@ -146,7 +151,7 @@ def select(
         rivals = [
             c for c in sel.ranked
             if c is not best and dbic(c) < -config.claim_threshold
-            and dbic(c) - dbic(best) < config.ambiguity_margin
+            and sel.predictive_score(c) - dloo(best) < config.ambiguity_margin
         ]  # fmt: skip
         if rivals:
             sel.decision, sel.ambiguous_with = "ambiguous", [best.name] + [c.name for c in rivals]

@@ -1,0 +1,28 @@
+"""examples/loop_independent_study.py on a shortened run: one generator, one pre-trigger, the
+control and one hidden effect, a two-effect library (the full study: docs/loop_independent)."""
+
+from __future__ import annotations
+
+import json
+
+from example_helpers import import_example
+from headform_lab.loop.config import LoopConfig
+
+study = import_example("loop_independent_study")
+
+
+def test_study_names_the_gain_keeps_the_control_clean_and_writes_its_files(tmp_path) -> None:
+    config = LoopConfig(effects=("sensor_gain_error", "drop_height_error"), joint=False)
+    result = study.run_study(tmp_path, generators=("sphere",), pre_triggers_s=(0.001,),
+                             hidden_effects=("sensor_gain_error",), config=config)  # fmt: skip
+    (series,) = result["series"]
+    control, gain = series["sets"]
+    assert control["hidden"] is None and control["claimed"] == []
+    assert gain["named"] == "sensor_gain_error" and gain["right"]
+    assert gain["error_after"]["peak_pct"] <= 0.5 * gain["error_before"]["peak_pct"]
+    counts = study.summary(series)
+    assert counts == {"single_effect_sets": 1, "named_right": 1, "control_clean": True,
+                      "peak_error_halved_where_named": 1, "failed": 0}  # fmt: skip
+    assert json.loads((tmp_path / "study.json").read_text()) == result
+    assert "Named right: **1 of 1**" in (tmp_path / "study.md").read_text()
+    assert (tmp_path / "errors.png").stat().st_size > 10_000
