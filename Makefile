@@ -67,6 +67,7 @@ plots: $(STAMP)
 	$(BIN)/python examples/mesh_convergence_study.py docs/mesh_convergence
 	$(BIN)/python examples/lab_response_analysis.py docs/lab_response
 	$(BIN)/python examples/support_hypothesis.py docs/support_hypothesis
+	$(BIN)/python examples/loop_independent_study.py docs/loop_independent
 
 clean:
 	rm -rf build dist out .pytest_cache .ruff_cache fmu_src/*.egg-info

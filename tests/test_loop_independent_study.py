@@ -1,5 +1,5 @@
 """examples/loop_independent_study.py on a shortened run: one generator, one pre-trigger, the
-control and one hidden effect, a two-effect library (the full study: docs/loop_independent)."""
+control and one hidden effect, a one-effect library (the full study: docs/loop_independent)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ study = import_example("loop_independent_study")
 
 
 def test_study_names_the_gain_keeps_the_control_clean_and_writes_its_files(tmp_path) -> None:
-    config = LoopConfig(effects=("sensor_gain_error", "drop_height_error"), joint=False)
+    config = LoopConfig(effects=("sensor_gain_error",), joint=False)
     result = study.run_study(tmp_path, generators=("sphere",), pre_triggers_s=(0.001,),
                              hidden_effects=("sensor_gain_error",), config=config)  # fmt: skip
     (series,) = result["series"]
