@@ -28,16 +28,16 @@ set of peak/HIC results, :func:`~headform_lab.loop.dataset.read_scalar_dataset`)
    dLOO = (sum_i chi2_i(fitted without test i) - chi2_none) / c. An effect is claimed when both
    are below -10 (strong evidence). A claim whose fitted parameter ended at a bound of its range
    is not a clean claim: it ranks below every claim inside its range (``effects_ranked`` lists
-   the claims inside their range by dLOO, then those at a bound, then the rest by dBIC), and
+   the claims inside their range by score, then those at a bound, then the rest by dBIC), and
    when it is the one chosen, ``effect_at_bound`` names its parameters at the bound (the data
-   ask for more than the range allows: another cause, or a range to widen). Claims are ranked
-   by the leave-one-out gain, the out-of-sample prediction, not by dBIC: under a model-form
-   mismatch the in-sample fit rewards the effect that best absorbs the model's misfit on these
-   tests, the prediction of a left-out test the effect whose pattern across the tests holds (a
-   drop-height error of another model form: dBIC prefers a gain by 72, dLOO the drop height by
-   53). When another effect with dBIC below -10 comes within 10 of the chosen claim's dLOO (its
-   dLOO where computed, else its dBIC; or beats it), the result is "ambiguous" (and no effect
-   is added); when nothing is claimable, "none" (the fits:
+   ask for more than the range allows: another cause, or a range to widen). The score of a
+   claim is the weaker of its dBIC and dLOO: under a model-form mismatch the in-sample fit
+   rewards the effect that best absorbs the model's misfit on these tests, the prediction of a
+   left-out test the effect whose pattern across the tests holds (a drop-height error of
+   another model form: dBIC prefers a gain by 72, dLOO the drop height; scored by the weaker,
+   the height wins by 53). When another effect with dBIC below -10 comes within 10 of the
+   chosen claim's score (or beats it), the result is "ambiguous" (and no effect is added); when
+   nothing is claimable, "none" (the fits:
    :mod:`~headform_lab.loop.fitting`; the scores and the decision:
    :mod:`~headform_lab.loop.selection`). Without a reference series (empty ``base_params``)
    the loop also fits the recalibration candidate

@@ -71,10 +71,13 @@ class Selection:
     def dloo(self, c: Candidate) -> float | None:
         return None if c.loo_chi2 is None else (c.loo_chi2 - self.null.fit.chi2) / self.dispersion
 
-    def predictive_score(self, c: Candidate) -> float:
-        """dLOO where the leave-one-out was run, else dBIC (what the ambiguity compares)."""
+    def score(self, c: Candidate) -> float:
+        """The weaker of dBIC and dLOO (dBIC where the leave-one-out was not run): what ranks
+        the claims and what the ambiguity compares. A claim must be supported by the fit of
+        every test and by the prediction of each left-out one; a dLOO far better than the dBIC
+        flags a full fit stuck in a local minimum (a resonance of dBIC -305 and dLOO -1560)."""
         loo = self.dloo(c)
-        return self.dbic(c) if loo is None else loo
+        return self.dbic(c) if loo is None else max(self.dbic(c), loo)
 
     @staticmethod
     def at_bound(c: Candidate) -> list[str]:
@@ -143,7 +146,7 @@ def select(
          if c.verified and dbic(c) < -config.claim_threshold
          and dloo(c) is not None and dloo(c) < -config.claim_threshold
          and sel.beats_recalibration(c)),
-        key=lambda c: (bool(at_bound(c)), dloo(c)),
+        key=lambda c: (bool(at_bound(c)), sel.score(c)),
     )  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
     if sel.claimable:
@@ -151,7 +154,7 @@ def select(
         rivals = [
             c for c in sel.ranked
             if c is not best and dbic(c) < -config.claim_threshold
-            and sel.predictive_score(c) - dloo(best) < config.ambiguity_margin
+            and sel.score(c) - sel.score(best) < config.ambiguity_margin
         ]  # fmt: skip
         if rivals:
             sel.decision, sel.ambiguous_with = "ambiguous", [best.name] + [c.name for c in rivals]
