@@ -373,16 +373,11 @@ def independent_dataset(
     values: dict[str, float | str] | None = None,
     *,
     tests: tuple[SyntheticTest, ...] = STANDARD_TESTS,
-    noise_g: float = 1.0,
-    sample_rate_hz: float = 20_000.0,
-    declared_filter: str = "CFC1000",
-    pre_trigger_s: float = 0.005,
-    record_s: float = 0.020,
-    seed: int = 0,
+    **options: object,
 ) -> list[MeasuredTest]:
     """The tests of one independent data set with the effect ``hidden`` (None: noise only);
-    ``values`` default to :data:`INDEPENDENT_EFFECTS` [hidden]. The same options and record
-    layout as :func:`headform_lab.synthetic.synthetic_dataset`."""
+    ``values`` default to :data:`INDEPENDENT_EFFECTS` [hidden]; the ``options`` and the record
+    layout are those of :func:`headform_lab.synthetic.recorded_dataset`."""
 
     def drop(
         params: HeadformParams, nominal: HeadformParams, conditions: DropConditions
@@ -390,11 +385,7 @@ def independent_dataset(
         result = simulate_sphere(sphere_from_params(params, nominal), conditions)
         return result.time_s, result.accel_g
 
-    return recorded_dataset(
-        hidden, values, INDEPENDENT_EFFECTS, drop, tests=tests, noise_g=noise_g,
-        sample_rate_hz=sample_rate_hz, declared_filter=declared_filter,
-        pre_trigger_s=pre_trigger_s, record_s=record_s, seed=seed,
-    )  # fmt: skip
+    return recorded_dataset(hidden, values, INDEPENDENT_EFFECTS, drop, tests=tests, **options)
 
 
 def write_independent_dataset(

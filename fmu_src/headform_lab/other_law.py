@@ -63,25 +63,17 @@ def other_law_dataset(
     values: dict[str, float | str] | None = None,
     *,
     tests: tuple[SyntheticTest, ...] = STANDARD_TESTS,
-    noise_g: float = 1.0,
-    sample_rate_hz: float = 20_000.0,
-    declared_filter: str = "CFC1000",
-    pre_trigger_s: float = 0.005,
-    record_s: float = 0.020,
-    seed: int = 0,
+    **options: object,
 ) -> list[MeasuredTest]:
     """The tests of one data set of this generator with the effect ``hidden`` (None: noise
-    only); ``values`` default to :data:`~headform_lab.synthetic.HIDDEN_EFFECTS` [hidden].
-    The same options and record layout as :func:`headform_lab.synthetic.synthetic_dataset`.
-    Each drop costs about 15 times a default-mesh drop (1-2 s); drops are cached."""
+    only); ``values`` default to :data:`~headform_lab.synthetic.HIDDEN_EFFECTS` [hidden]; the
+    ``options`` (noise, sample rate, filter, pre-trigger, record length, seed) and the record
+    layout are those of :func:`headform_lab.synthetic.recorded_dataset`. Each drop costs about
+    15 times a default-mesh drop (1-2 s); drops are cached."""
 
     def drop(
         params: HeadformParams, nominal: HeadformParams, conditions: DropConditions
     ) -> tuple[np.ndarray, np.ndarray]:
         return _drop(other_law_params(params, nominal), conditions)
 
-    return recorded_dataset(
-        hidden, values, HIDDEN_EFFECTS, drop, tests=tests, noise_g=noise_g,
-        sample_rate_hz=sample_rate_hz, declared_filter=declared_filter,
-        pre_trigger_s=pre_trigger_s, record_s=record_s, seed=seed,
-    )  # fmt: skip
+    return recorded_dataset(hidden, values, HIDDEN_EFFECTS, drop, tests=tests, **options)

@@ -71,16 +71,13 @@ def synthetic_dataset(
     values: dict[str, float | str] | None = None,
     *,
     tests: tuple[SyntheticTest, ...] = STANDARD_TESTS,
-    noise_g: float = 1.0,
-    sample_rate_hz: float = 20_000.0,
-    declared_filter: str = "CFC1000",
-    pre_trigger_s: float = 0.005,
-    record_s: float = 0.020,
-    seed: int = 0,
+    **options: object,
 ) -> list[MeasuredTest]:
     """The tests of one synthetic data set with the effect ``hidden`` (None: noise only).
 
-    ``values`` default to :data:`HIDDEN_EFFECTS` [hidden].
+    ``values`` default to :data:`HIDDEN_EFFECTS` [hidden]; ``options`` (``noise_g``,
+    ``sample_rate_hz``, ``declared_filter``, ``pre_trigger_s``, ``record_s``, ``seed``) are
+    those of :func:`recorded_dataset`.
     """
 
     def drop(
@@ -89,11 +86,7 @@ def synthetic_dataset(
         trace = simulate_trace(params, conditions)
         return trace.time_s, trace.accel_g
 
-    return recorded_dataset(
-        hidden, values, HIDDEN_EFFECTS, drop, tests=tests, noise_g=noise_g,
-        sample_rate_hz=sample_rate_hz, declared_filter=declared_filter,
-        pre_trigger_s=pre_trigger_s, record_s=record_s, seed=seed,
-    )  # fmt: skip
+    return recorded_dataset(hidden, values, HIDDEN_EFFECTS, drop, tests=tests, **options)
 
 
 Drop = Callable[[HeadformParams, HeadformParams, DropConditions], tuple[np.ndarray, np.ndarray]]
@@ -107,13 +100,13 @@ def recorded_dataset(
     sizes: dict[str, dict[str, float | str]],
     drop: Drop,
     *,
-    tests: tuple[SyntheticTest, ...],
-    noise_g: float,
-    sample_rate_hz: float,
-    declared_filter: str,
-    pre_trigger_s: float,
-    record_s: float,
-    seed: int,
+    tests: tuple[SyntheticTest, ...] = STANDARD_TESTS,
+    noise_g: float = 1.0,
+    sample_rate_hz: float = 20_000.0,
+    declared_filter: str = "CFC1000",
+    pre_trigger_s: float = 0.005,
+    record_s: float = 0.020,
+    seed: int = 0,
 ) -> list[MeasuredTest]:
     """The laboratory records of ``tests`` made by a generator's ``drop`` at the conditions with
     the effect ``hidden`` applied (its ``values``, default ``sizes[hidden]``), through the
