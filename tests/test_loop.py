@@ -4,7 +4,11 @@ Also: scalar data sets (the seed's Table 5), ISO-MME input, the report and the C
 
 Coarse but honest configuration (time): the two best-ranked model effects are verified by
 simulation with two surrogate corrections (``verify_top=2, refine_rounds=2``); the others keep
-their surrogate score. Simulations are cached across the tests of this module.
+their surrogate score. The declared pairs of effects are not fitted here (``joint=False``: a
+single hidden effect, and the pairs are tests/test_loop_claims.py's); the recalibration rule
+is on, as by default without a reference series: every claim here beats it too (the
+viscoelastic effect, which changes only the recalibrated constants, is exempt).
+Simulations are cached across the tests of this module.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from headform_lab.seed_data import lab_drops
 from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, synthetic_dataset
 from headform_tools.cli import main
 
-CONFIG = LoopConfig(verify_top=2, refine_rounds=2)
+CONFIG = LoopConfig(verify_top=2, refine_rounds=2, joint=False)
 ROOT = Path(__file__).resolve().parents[1]
 TABLE5 = ROOT / "examples" / "data" / "seed_table5"
 SCALAR_HEADER = (
