@@ -37,8 +37,11 @@ SERIES = (
     SyntheticTest("child_0376", "child", 0.376),
 )
 """The loop tests' small series: three adult heights and the child."""
-LOOP_EFFECTS = LoopConfig(effects=("sensor_gain_error", "drop_height_error", "support_compliance"))
-"""Three effects with clear signatures, to keep the loop's cost low."""
+LOOP_EFFECTS = LoopConfig(
+    effects=("sensor_gain_error", "drop_height_error", "support_compliance"), joint=False
+)
+"""Three effects with clear signatures and not their pairs, to keep the loop's cost low (the
+recalibration rule stays on, as without a reference series)."""
 
 
 def _sphere(**changes: object) -> SphereModel:

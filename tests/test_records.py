@@ -37,8 +37,10 @@ from headform_lab.synthetic import SyntheticTest, synthetic_dataset
 
 NOISE_G = 1.0
 TWO = (SyntheticTest("adult_0376", "adult", 0.376), SyntheticTest("adult_0950", "adult", 0.95))
-CHEAP = LoopConfig(effects=("sensor_gain_error",))
-"""One measurement effect: the tests here are about reading records and the error before."""
+CHEAP = LoopConfig(effects=("sensor_gain_error",), recalibrate=False)
+"""One measurement effect and no recalibration candidate: the tests here are about reading
+records, the error before and the report of a claim (the recalibration rule is tested in
+tests/test_loop_claims.py and in the ranking test below)."""
 
 
 def _expected_noise_g(declared_filter: str, sample_rate_hz: float) -> float:
@@ -254,10 +256,9 @@ def _gain_set(gain: float, offset_z_g: float = 0.0) -> list[MeasuredTest]:
 
 
 def test_a_claim_at_the_bound_of_its_range_is_reported_as_not_clean() -> None:
-    config = LoopConfig(effects=("sensor_gain_error",))
-    inside = run_loop(_gain_set(0.8), config).report
+    inside = run_loop(_gain_set(0.8), CHEAP).report
     assert inside["effect"] == "sensor_gain_error" and inside["effect_at_bound"] == []
-    beyond = run_loop(_gain_set(0.6), config).report  # the gain's range is 0.7..1.3
+    beyond = run_loop(_gain_set(0.6), CHEAP).report  # the gain's range is 0.7..1.3
     assert beyond["effect"] == "sensor_gain_error" and beyond["effect_at_bound"] == ["gain"]
     assert beyond["effects_ranked"][0]["parameters"]["gain"] == pytest.approx(0.7)
 
@@ -305,9 +306,10 @@ def test_a_set_of_mixed_sample_rates_weighs_each_test_with_its_own_chain_noise()
 
 
 def test_an_offset_is_found_in_records_that_start_1_ms_before_contact() -> None:
-    """The offset's fit starts from the noise floor's zero level: here the free flight's."""
+    """The offset's fit starts from the noise floor's zero level: here the free flight's (the
+    full library, as in tests/test_loop.py; no pairs of effects)."""
     r = run_loop(synthetic_dataset("sensor_offset", seed=11, pre_trigger_s=1e-3),
-                 LoopConfig(verify_top=2, refine_rounds=2)).report  # fmt: skip
+                 LoopConfig(verify_top=2, refine_rounds=2, joint=False)).report  # fmt: skip
     assert set(r["data"]["noise_floor_sources"]) == {"free_flight"}
     assert (r["effect"], r["effect_at_bound"]) == ("sensor_offset", [])
     fitted = r["effects_ranked"][0]["parameters"]
