@@ -11,7 +11,8 @@
 - the same effect on every test: a support compliance carried by the tests of one declared
   set-up is named on that set-up (``support_compliance@hand_release_ground_plate``).
 
-Configuration as in tests/test_loop.py (``verify_top=2, refine_rounds=2``).
+Configuration ``verify_top=2, refine_rounds=2`` as in tests/test_loop.py, with the pairs fitted
+(``joint=True``, the default) except in the set-up test, which is not about pairs.
 """
 
 from __future__ import annotations
@@ -119,8 +120,9 @@ def test_a_support_compliance_of_one_set_up_is_named_on_that_set_up() -> None:
     data = _with_setup(synthetic_dataset(None, tests=low, seed=5), SETUP_A) + _with_setup(
         synthetic_dataset("support_compliance", tests=high, seed=6), SETUP_B
     )
-    config = replace(CONFIG, effects=("support_compliance", "drop_height_error",
-                                      "sensor_gain_error", "skin_stiffness_shift"))  # fmt: skip
+    effects = ("support_compliance", "drop_height_error", "sensor_gain_error",
+               "skin_stiffness_shift")  # fmt: skip
+    config = replace(CONFIG, effects=effects, joint=False)
     r = run_loop(data, config).report
     name = f"support_compliance@{SETUP_B}"
     assert (r["effect"], r["claimed_effects"], r["decision"]) == (name, [name], "effect")
