@@ -94,9 +94,10 @@ def test_an_unknown_law_is_refused() -> None:
 
 def test_leave_one_height_out_fits_three_drops_and_predicts_the_fourth(monkeypatch) -> None:
     """On the seed's mesh with the seed's law: one fold per drop, each fitted without it, each
-    prediction the left-out drop of the fold's own constants (short fits: the bookkeeping is
-    tested here, the fit's convergence above)."""
+    prediction the left-out drop of the fold's own constants (short fits, one least squares of
+    the coarse step: the bookkeeping is tested here, the fit's convergence above)."""
     monkeypatch.setattr(ident, "MAX_EVALUATIONS", 4)
+    monkeypatch.setattr(ident, "DIFF_STEPS", (0.03,))
     result = ident.cross_validate("mooney_rivlin_prony", None, **SEED_MESH)
     folds = result["folds"]
     assert result["law"] == "mooney_rivlin_prony" and result["setup_effect"] is None
