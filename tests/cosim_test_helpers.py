@@ -23,7 +23,7 @@ import fmu_helpers
 REPO = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 BONNET_SOURCES = sorted((REPO / "fmu_src" / "bonnet_fmu").glob("*.py"))
-HEADFORM_FMU = REPO / "dist" / "HeadformImpactor.fmu"
+
 
 def run_python(code: str, timeout_s: float = 600.0, env: dict[str, str] | None = None) -> dict:
     """Run ``code`` in a new interpreter (see :func:`fmu_helpers.run_python`); the result
