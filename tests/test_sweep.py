@@ -21,6 +21,7 @@ import pytest
 
 from fmu_helpers import CACHE_ENV, REPO, fmu_env, headform_fmu
 from headform_lab.seed_data import HEADFORMS, madymo_results, requirements, sensitivity_matrix
+from headform_tools.cli import main
 from headform_tools.sweep import (
     SWEEP_COLUMNS,
     SweepData,
@@ -167,7 +168,11 @@ def test_tables_markdown_and_plots(sweep: tuple[Path, SweepData]) -> None:
 
 
 def test_cli_sweep_subset_help_and_errors(
-    sweep: tuple[Path, SweepData], headform_fmu: Path, fmu_env: dict[str, str], tmp_path: Path
+    sweep: tuple[Path, SweepData],
+    headform_fmu: Path,
+    fmu_env: dict[str, str],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     out, data = sweep
     env = {**os.environ, **fmu_env}
@@ -185,11 +190,20 @@ def test_cli_sweep_subset_help_and_errors(
     assert float(row["peak_g"]) == data.matrix[("child", 3)].peak_g
     assert not (tmp_path / "extra_runs.csv").exists()
     assert "n/a" in (tmp_path / "sensitivity_tables.md").read_text()
-    helped = subprocess.run([*cmd, "--help"], capture_output=True, text=True, timeout=60)
-    assert "--scheduler ADDR" in helped.stdout and "--matrix" in helped.stdout
-    bad = subprocess.run([*cmd, "--out", str(tmp_path), "--fmu", str(tmp_path / "x.fmu")],
-                         capture_output=True, text=True, env=env, timeout=60)  # fmt: skip
-    assert bad.returncode == 2 and "FMU not found" in bad.stderr
-    wrong = subprocess.run([*cmd, "--out", str(tmp_path), "--tests", "a-b"],
-                           capture_output=True, text=True, timeout=60)  # fmt: skip
-    assert wrong.returncode == 2 and "test numbers" in wrong.stderr
+    # help and refused arguments: the same command's entry point, in this process
+    rc, helped, _ = _cli(["sweep", "--help"], capsys)
+    assert rc == 0 and "--scheduler ADDR" in helped and "--matrix" in helped
+    rc, _, err = _cli(["sweep", "--out", str(tmp_path), "--fmu", str(tmp_path / "x.fmu")], capsys)
+    assert rc == 2 and "FMU not found" in err
+    rc, _, err = _cli(["sweep", "--out", str(tmp_path), "--tests", "a-b"], capsys)
+    assert rc == 2 and "test numbers" in err
+
+
+def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """``headform ARGV`` run by the CLI's ``main``: exit status, stdout, stderr."""
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own exits (help, usage errors)
+        rc = int(exc.code or 0)
+    captured = capsys.readouterr()
+    return rc, captured.out, captured.err
