@@ -95,9 +95,11 @@ def test_second_process_starts_from_the_persistent_cache(
         f"\ninstantiate + first step: cold {cold['start_s']:.2f} s ({cold['cpu_s']:.2f} s CPU), "
         f"warm {warm['start_s']:.2f} s ({warm['cpu_s']:.2f} s CPU)"
     )
-    assert cold["cpu_s"] < 3.0  # compiling the kernels takes ~18 s
-    # 0.5-0.6 s measured on an idle 2-core machine; CPU time, so that other load does not count
-    assert warm["cpu_s"] < 1.5
+    # compiling the kernels takes ~18 s of CPU: below 3 s, neither start compiled anything.
+    # The start's own cost (0.5-0.6 s CPU on an idle 2-core machine, 1.6-1.8 s at load 1.4-2.7:
+    # CPU time still grows with the load on a shared machine) is measured by benchmarks/bench_fmu.py
+    assert cold["cpu_s"] < 3.0
+    assert warm["cpu_s"] < 3.0
     (installed,) = (tmp_path / "cache").iterdir()
     assert (installed / boot.MARKER).is_file()
     assert list(installed.glob("headform_*/__pycache__/*.nbi"))
