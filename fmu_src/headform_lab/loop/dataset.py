@@ -374,7 +374,7 @@ def _series_case(test: MeasuredTest, config: LoopConfig) -> Case:
 
 
 def _chain_key(c: Case) -> tuple[float, str]:
-    return (c.conditions.sample_rate_hz, "CFC1000" if c.analysis_cfc else c.conditions.filter)
+    return (c.conditions.sample_rate_hz, c.analysed_filter)
 
 
 def _pooled_noise(cases: list[Case]) -> np.ndarray:

@@ -317,15 +317,15 @@ def _verify(
 
 def measurement_predict(problem: Problem, fx: Effect) -> Predict:
     base = [model_spline(problem, i, None, np.zeros(0)) for i in range(len(problem.cases))]
-    aa = []
+    aa = []  # the mount acts on the model's trace only where no reference record is paired
     for c in problem.cases:
         trace = simulate_trace(c.params, c.drop)
-        aa.append(anti_aliased(trace.time_s, trace.accel_g, *c.domain_s,
-                               c.conditions.sample_rate_hz))  # fmt: skip
+        aa.append(None if c.anchor is not None else anti_aliased(
+            trace.time_s, trace.accel_g, *c.domain_s, c.conditions.sample_rate_hz))  # fmt: skip
 
     def predict(i: int, u: np.ndarray, s: float) -> np.ndarray:
         settings = fx.chain(fx.values(u))
-        if settings.resonance_hz is None or problem.cases[i].anchor is not None:
+        if settings.resonance_hz is None or aa[i] is None:
             return problem.output(i, [base[i]], np.ones(1), s, settings)
         spline = mounted_spline(*aa[i], settings)
         return problem.output(i, [spline], np.ones(1), s, replace(settings, resonance_hz=None))

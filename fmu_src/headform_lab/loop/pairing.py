@@ -12,8 +12,9 @@ with M_i the model's chain output (:meth:`~headform_lab.loop.dataset.Problem.out
 the paired reference record in model time. It does so by subtracting the reference's *mismatch*
 D_i = M_i(0) - R_i (the base model against the reference record, at the time shift that best
 aligns the two) from every model output: the model then supplies only the effect's change, the
-reference the pulse's shape. To first order in the mismatch the change of a measurement effect
-is right too (a gain g: (g - 1) M_i(0) for (g - 1) R_i).
+reference the pulse's shape. A measurement effect's chain change is applied to the anchored
+record itself (:func:`~headform_lab.effects.record_chain_change`), so it is exact for a gain, an
+offset and a mount resonance, not first order in the mismatch.
 
 Pairing rules (:func:`pair`): same headform, drop height within :data:`HEIGHT_TOLERANCE`, impact
 angle within :data:`ANGLE_TOLERANCE_DEG`, same sample rate and the same filter as analysed;
