@@ -214,3 +214,47 @@ def test_what_the_loop_asks_an_effect_for_its_fit() -> None:
     assert [choices[i] for i in filt.choices_to_try(same)] == ["CFC60", "CFC180", "CFC600", "none"]
     assert filt.choices_to_try(mixed) == list(range(len(choices)))
     assert filt.at_bound(np.array([float(len(choices) - 1)])) == []  # discrete: no bound
+
+
+def test_each_skin_law_is_an_effect_that_sets_its_constants() -> None:
+    """The identification's laws in the library: from the default base (model version 3's
+    power-law branch), the seed's law is m = 1 with the branch scaled; the compressible law's
+    bulk modulus follows its instantaneous Poisson ratio; the branch stays inside the solver's
+    parameter table when the base is near its bound."""
+    from headform_lab.effects import LAW_EFFECTS, LIBRARY_NAMES
+    from headform_lab.identification import LAWS
+
+    assert set(LAW_EFFECTS) == set(LAWS) and LIBRARY_NAMES == EFFECT_NAMES + tuple(LAWS)
+    base, cond = preset("adult"), DropConditions()
+    prony = effect("mooney_rivlin_prony")
+    q, _ = prony.apply_model(base, cond, prony.values(np.array([0.5, -0.5])))
+    assert q.skin_flow_exponent == 1.0
+    assert q.skin_relaxation_modulus_pa == pytest.approx(base.skin_relaxation_modulus_pa * 2.0)
+    assert q.skin_relaxation_time_s == pytest.approx(base.skin_relaxation_time_s / 2.0)
+    comp = effect("compressible_mooney_rivlin_prony")
+    v = comp.values(np.zeros(4))
+    q, _ = comp.apply_model(base, cond, v)
+    g_inst = 2.0 * (q.skin_c10_pa + q.skin_c01_pa) + q.skin_relaxation_modulus_pa
+    nu = v["instantaneous_poisson_ratio"]
+    assert q.skin_bulk_modulus_pa == pytest.approx(g_inst * 2 * (1 + nu) / (3 * (1 - 2 * nu)))
+    stiff = replace(base, skin_relaxation_modulus_pa=9.0e7)
+    q, _ = prony.apply_model(stiff, cond, prony.values(np.array([1.0, 0.0])))
+    assert q.skin_relaxation_modulus_pa == 1.0e8
+    power = effect("mooney_rivlin_power_law_flow")
+    assert power.values(np.array([-1.0, 0.0, 0.0]))["skin_flow_exponent"] == 1.0
+    for fx in LAW_EFFECTS.values():
+        for point in fx.design:
+            fx.apply_model(base, cond, fx.values(np.array(point)))  # every design point valid
+
+
+def test_a_pair_component_restricted_to_a_setup_acts_on_that_setup_only() -> None:
+    fx = effect("support_compliance@hand_release_ground_plate+mooney_rivlin_power_law_flow")
+    values = fx.values(np.array([1.0, 0.0, 0.0, 0.0]))
+    base, cond = preset("adult"), DropConditions()
+    for setup, rigid in (("string_rig", True), ("hand_release_ground_plate", False)):
+        test = TestConditions("adult", 0.5, 20000.0, "CFC1000", setup=setup)
+        q, _ = fx.apply_to_test(test, base, cond, values)
+        assert q.skin_flow_exponent == 2.0
+        assert (q.support_stiffness_n_per_m == base.support_stiffness_n_per_m) == rigid
+    with pytest.raises(InvalidParameterError, match="effect"):
+        effect("support_compliance@string_rig+friction")

@@ -21,6 +21,7 @@ import pytest
 
 from example_helpers import import_example
 from headform.metrics import hic
+from headform_lab.effects import EFFECT_NAMES
 from headform_lab.iso_mme import write_iso_mme
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import read_scalar_dataset
@@ -31,7 +32,7 @@ from headform_lab.seed_data import lab_drops
 from headform_lab.synthetic import HIDDEN_EFFECTS, SyntheticTest, synthetic_dataset
 from headform_tools.cli import main
 
-CONFIG = LoopConfig(verify_top=2, refine_rounds=2, joint=False)
+CONFIG = LoopConfig(effects=EFFECT_NAMES, verify_top=2, refine_rounds=2, joint=False)
 ROOT = Path(__file__).resolve().parents[1]
 TABLE5 = ROOT / "examples" / "data" / "seed_table5"
 SCALAR_HEADER = (
@@ -162,6 +163,29 @@ def test_loop_on_seed_table5_finds_what_overpredicts_the_high_drops(tmp_path) ->
     mismatch = r["base_mismatch"]["adult"]
     assert mismatch["n_tests"] == 4 and mismatch["peak_trend_pct_per_m_per_s"] > 5.0
     assert "speed dependence" in mismatch["finding"]
+
+
+def test_table5_from_the_seed_law_is_traced_to_the_hand_release_support() -> None:
+    """Issue 10 item 7: from the seed's law (one linear Prony branch calibrated on the 376 mm
+    drop alone, model version 2's skin) the base over-predicts the hand-release drops by
+    25-27 % peak; with the default law among the candidates, the loop names a compliant support
+    under those two drops (the identification's ground plate, fitted with the law: 6.9e7 N/m;
+    here about 5.6e7 N/m on the loop's 5 kg plate), which cuts the peak error by more than
+    half and beats a recalibration of the base's own branch. The pairs are fitted (as by
+    default): the best pair sets the overdispersion; without them the support, the support on
+    every drop and the law are within the ambiguity margin."""
+    config = LoopConfig.for_base_law(
+        "mooney_rivlin_prony", verify_top=2, refine_rounds=2,
+        effects=("support_compliance", "sensor_gain_error", "mooney_rivlin_power_law_flow"),
+    )  # fmt: skip
+    r = run_folder(TABLE5, config).report
+    assert r["config"]["base_law"] == "mooney_rivlin_prony"
+    assert r["effect"] == "support_compliance@hand_release_ground_plate"
+    assert r["effect_at_bound"] == []
+    assert r["error_after"]["peak_pct"] < 0.3 * r["error_before"]["peak_pct"]
+    assert 4e7 < r["model_change"]["hand_release_ground_plate.support_stiffness_n_per_m"] < 9e7
+    ranked = {c["name"]: c for c in r["effects_ranked"]}
+    assert ranked["mooney_rivlin_power_law_flow"]["delta_bic"] < -10.0
 
 
 def test_scalar_reader_names_file_and_line(tmp_path: Path) -> None:

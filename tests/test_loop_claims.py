@@ -22,7 +22,7 @@ from dataclasses import replace
 
 import pytest
 
-from headform_lab.effects import JOINT_NAMES, RECALIBRATION, effect
+from headform_lab.effects import EFFECT_NAMES, JOINT_NAMES, RECALIBRATION, effect
 from headform_lab.iso_mme import write_iso_mme
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import read_scalar_dataset
@@ -32,7 +32,7 @@ from headform_lab.records import DataFormatError, MeasuredTest
 from headform_lab.synthetic import SyntheticTest, synthetic_dataset
 from headform_tools.loop_report import markdown
 
-CONFIG = LoopConfig(verify_top=2, refine_rounds=2)
+CONFIG = LoopConfig(effects=EFFECT_NAMES, verify_top=2, refine_rounds=2)
 SKIN_CHANGE = {"relaxation_modulus_factor": 0.35, "relaxation_time_factor": 1.0}
 """A skin-constant change the viscoelastic effect cannot reach (its G1 range is 0.5x..2x) and
 the recalibration can (0.2x..2.5x)."""
@@ -81,7 +81,7 @@ def test_a_sensor_gain_still_beats_the_recalibration() -> None:
     assert r["config"]["recalibrate"] is True
     # a single effect is not turned into a pair: every pair holding the gain gains nothing
     pairs = {e["name"]: e for e in r["joint_effects_ranked"]}
-    assert set(pairs) == set(JOINT_NAMES)
+    assert set(pairs) == {n for n in JOINT_NAMES if set(n.split("+")) <= set(EFFECT_NAMES)}
     for name in ("sensor_gain_error+drop_height_error", "sensor_gain_error+support_compliance"):
         assert pairs[name]["delta_bic_vs_components"] > -10.0, name
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy import signal as sp_signal
 
+from headform.filters import cfc_filter
 from headform.params import MESHES, MODEL_V2_SKIN, DropConditions, preset
 from headform_lab.effects import (
     ChainSettings,
@@ -17,6 +18,7 @@ from headform_lab.effects import (
     fast_cfc_filter,
     mount_transmissibility,
     record_chain_change,
+    reference_noise_whitening,
 )
 from headform_lab.independent import independent_dataset
 from headform_lab.loop.config import LoopConfig
@@ -135,3 +137,29 @@ def test_other_law_generator_carries_an_effect_onto_its_law_and_mesh() -> None:
     assert q.skin_relaxation_time_s == pytest.approx(0.7 * MODEL_V2_SKIN["skin_relaxation_time_s"])
     slippery = other_law_params(replace(nominal, friction_coefficient=0.25), nominal)
     assert slippery.friction_coefficient == 0.25
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [ChainSettings(resonance_hz=2800.0, resonance_damping_ratio=0.08),
+     ChainSettings(lab_filter="CFC180"), ChainSettings(gain=0.8)],
+)  # fmt: skip
+def test_the_whitened_difference_has_the_noise_power_the_loop_assumes(settings) -> None:
+    """Data = change(truth) + data noise, reference = truth + its noise: the prediction
+    change(reference) misses the data by data noise - change(reference noise), whose power the
+    change alters (a resonance x2.2, CFC 180 x0.25 of the reference's share); whitened, the
+    difference's variance is again the sum the loop's weights assume, within 5 %."""
+    rng = np.random.default_rng(4)
+    fs, n = 20000.0, 20000
+    truth = np.zeros((n, 3))
+    sd, sr = np.array([1.0, 0.7, 1.3]), np.array([1.0, 1.0, 0.6])
+    data = record_chain_change(truth, fs, "CFC1000", settings) + cfc_filter(
+        rng.normal(size=(n, 3)) * sd, fs, 1000)  # fmt: skip
+    ref = truth + cfc_filter(rng.normal(size=(n, 3)) * sr, fs, 1000)
+    diff = record_chain_change(ref, fs, "CFC1000", settings) - data
+    total = np.var(cfc_filter(rng.normal(size=(n, 3)), fs, 1000), axis=0) * (sd**2 + sr**2)
+    ref_var = total * sr**2 / (sd**2 + sr**2)
+    white = reference_noise_whitening(diff, fs, "CFC1000", settings, total, ref_var)
+    np.testing.assert_allclose(np.var(white, axis=0) / total, 1.0, atol=0.05)
+    if settings.gain == 1.0:
+        assert np.max(np.abs(np.var(diff, axis=0) / total - 1.0)) > 0.1

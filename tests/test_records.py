@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from headform_lab.effects import fast_cfc_filter, noise_bandwidth_fraction
+from headform_lab.effects import EFFECT_NAMES, fast_cfc_filter, noise_bandwidth_fraction
 from headform_lab.iso_mme import read_iso_mme, write_iso_mme
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.driver import run_folder, run_loop
@@ -307,9 +307,10 @@ def test_a_set_of_mixed_sample_rates_weighs_each_test_with_its_own_chain_noise()
 
 def test_an_offset_is_found_in_records_that_start_1_ms_before_contact() -> None:
     """The offset's fit starts from the noise floor's zero level: here the free flight's (the
-    full library, as in tests/test_loop.py; no pairs of effects)."""
+    series effects of the library, as in tests/test_loop.py; no pairs of effects)."""
     r = run_loop(synthetic_dataset("sensor_offset", seed=11, pre_trigger_s=1e-3),
-                 LoopConfig(verify_top=2, refine_rounds=2, joint=False)).report  # fmt: skip
+                 LoopConfig(effects=EFFECT_NAMES, verify_top=2, refine_rounds=2,
+                            joint=False)).report  # fmt: skip
     assert set(r["data"]["noise_floor_sources"]) == {"free_flight"}
     assert (r["effect"], r["effect_at_bound"]) == ("sensor_offset", [])
     fitted = r["effects_ranked"][0]["parameters"]

@@ -36,7 +36,8 @@ from scipy import signal as sp_signal
 from scipy.interpolate import CubicSpline
 
 from headform.filters import cfc_filter
-from headform.params import DropConditions, HeadformParams, InvalidParameterError
+from headform.params import RANGES, DropConditions, HeadformParams, InvalidParameterError
+from headform_lab.identification import LAWS
 from headform_lab.records import FILTERS, TestConditions
 
 ANTI_ALIAS_FRACTION = 0.4
@@ -235,20 +236,76 @@ def record_chain_change(
     y = record_g
     if settings.resonance_hz is not None:
         n = y.shape[0]
-        f = np.fft.rfftfreq(2 * n, 1.0 / sample_rate_hz)
-        s = 2j * math.pi * f
-        w = 2.0 * math.pi * settings.resonance_hz
-        c = 2.0 * settings.resonance_damping_ratio * w
-        h = (c * s + w * w) / (s * s + c * s + w * w)
+        h = _mount_response(np.fft.rfftfreq(2 * n, 1.0 / sample_rate_hz), settings)
         y = np.fft.irfft(np.fft.rfft(y, 2 * n, axis=0) * h[:, None], 2 * n, axis=0)[:n]
-    lab = settings.lab_filter
-    if lab not in (None, "none", record_filter) and (
-        record_filter == "none" or int(lab[3:]) < int(record_filter[3:])
-    ):
-        y = fast_cfc_filter(y, sample_rate_hz, int(lab[3:]))
+    lower = _lower_class(settings, record_filter)
+    if lower is not None:
+        y = fast_cfc_filter(y, sample_rate_hz, lower)
     if settings.gain == 1.0 and not any(settings.offset_g):
         return y
     return settings.gain * y + np.asarray(settings.offset_g)
+
+
+@lru_cache(maxsize=64)
+def _filter_power(n_fft: int, sample_rate_hz: float, cfc: int) -> np.ndarray:
+    """|F(f)|^2 of the CFC filter (zero phase) on the grid of an ``n_fft``-point real FFT,
+    from its response to a unit impulse."""
+    impulse = np.zeros(n_fft)
+    impulse[n_fft // 2] = 1.0
+    return np.abs(np.fft.rfft(cfc_filter(impulse, sample_rate_hz, cfc))) ** 2
+
+
+def _mount_response(f: np.ndarray, settings: ChainSettings) -> np.ndarray:
+    """The mount's transmissibility T(2 pi i f) (ones without a resonance)."""
+    if settings.resonance_hz is None:
+        return np.ones_like(f, dtype=complex)
+    s = 2j * math.pi * f
+    w = 2.0 * math.pi * settings.resonance_hz
+    c = 2.0 * settings.resonance_damping_ratio * w
+    return (c * s + w * w) / (s * s + c * s + w * w)
+
+
+def _lower_class(settings: ChainSettings, record_filter: str) -> int | None:
+    """The laboratory class a chain change applies to a record filtered to ``record_filter``
+    (None when it cannot: the same, a higher class or none)."""
+    lab = settings.lab_filter
+    if lab in (None, "none", record_filter):
+        return None
+    if record_filter == "none" or int(lab[3:]) < int(record_filter[3:]):
+        return int(lab[3:])
+    return None
+
+
+def chain_change_power(
+    n_fft: int, sample_rate_hz: float, record_filter: str, settings: ChainSettings
+) -> np.ndarray:
+    """|change(f)|^2 of :func:`record_chain_change` on the grid of an ``n_fft``-point real FFT:
+    gain^2 x the mount's |T|^2 x a lower laboratory class's |F|^2. The factor by which the
+    change multiplies the power of a record's noise at each frequency (for the weights of a
+    paired test, :meth:`headform_lab.loop.dataset.Problem.residual`)."""
+    f = np.fft.rfftfreq(n_fft, 1.0 / sample_rate_hz)
+    power = settings.gain**2 * np.abs(_mount_response(f, settings)) ** 2
+    lower = _lower_class(settings, record_filter)
+    if lower is not None:
+        power = power * _filter_power(n_fft, float(sample_rate_hz), lower)
+    return power
+
+
+def reference_noise_whitening(
+    difference_g: np.ndarray, sample_rate_hz: float, record_filter: str,
+    settings: ChainSettings, total_var_g2: np.ndarray, reference_var_g2: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """A paired test's difference (prediction - data, (n, 3)) with its spectrum scaled by
+    sqrt(total / (total - ref + |change(f)|^2 ref)) per axis: the errors-in-variables weight of
+    the chain change applied to a reference record whose noise variance ``reference_var_g2``
+    is part of ``total_var_g2`` (the data's plus the reference's): the whitened difference has
+    the noise power of ``total_var_g2`` at every frequency whatever the change."""
+    n = difference_g.shape[0]
+    change = chain_change_power(2 * n, sample_rate_hz, record_filter, settings)
+    weight = np.sqrt(total_var_g2 / (total_var_g2 - reference_var_g2
+                                     + change[:, None] * reference_var_g2))  # fmt: skip
+    spectrum = np.fft.rfft(difference_g, 2 * n, axis=0) * weight
+    return np.fft.irfft(spectrum, 2 * n, axis=0)[:n]
 
 
 def fast_cfc_filter(signal: np.ndarray, sample_rate_hz: float, cfc: int) -> np.ndarray:
@@ -466,6 +523,25 @@ class Effect:
         self._check_names(values)
         p, c = self.model_apply(params, conditions, values)
         return p.validate(), c.validate()
+
+    def apply_to_test(
+        self, conditions: TestConditions, params: HeadformParams, drop: DropConditions,
+        values: dict,
+    ) -> tuple[HeadformParams, DropConditions]:  # fmt: skip
+        """The solver inputs of a test of ``conditions`` with the effect applied where it acts:
+        not at all outside its set-up, and a pair's component restricted to a set-up
+        (``A@SETUP+B``) on the tests of that set-up only."""
+        if not self.applies_to(conditions):
+            return params, drop
+        if not self.components:
+            return self.apply_model(params, drop, values)
+        self._check_names(values)
+        for fx in self.components:
+            if fx.is_model and fx.applies_to(conditions):
+                params, drop = fx.apply_model(
+                    params, drop, {q.name: values[q.name] for q in fx.parameters}
+                )
+        return params, drop
 
     def chain(self, values: dict) -> ChainSettings:
         """Measurement chain with the effect applied (measurement effects); validated."""
@@ -751,6 +827,79 @@ EFFECTS: dict[str, Effect] = {
 """The library, by name (the names of the loop's report)."""
 
 EFFECT_NAMES: tuple[str, ...] = tuple(EFFECTS)
+"""The effects a test series may carry (the hidden effects of the synthetic generators)."""
+
+SKIN_LAW_FREE: dict[str, tuple[EffectParameter, ...]] = {
+    "skin_flow_exponent": (EffectParameter("skin_flow_exponent", 2.0, 1.0),),
+    "shear_scale": (EffectParameter("shear_scale", 1.0, math.log(3.0), log=True),),
+    "instantaneous_poisson_ratio": (
+        EffectParameter("instantaneous_poisson_ratio", 0.33, 0.12),
+    ),
+}
+"""The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
+(linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
+instantaneous Poisson ratio 0.21..0.45 (around their identification on seed Table 5: 0.99,
+0.33)."""
+SKIN_LAW_BOUNDS_U = {"skin_flow_exponent": (-1.0, 2.0)}
+
+
+def _law_apply(name: str) -> ModelApply:
+    law = LAWS[name]
+
+    def apply(
+        p: HeadformParams, c: DropConditions, v: dict
+    ) -> tuple[HeadformParams, DropConditions]:
+        values = {k: float(x) for k, x in v.items() if not k.endswith("_factor")}
+        for field_name, factor in (("skin_relaxation_modulus_pa", "relaxation_modulus_factor"),
+                                   ("skin_relaxation_time_s", "relaxation_time_factor")):
+            lo, hi = RANGES[field_name]
+            values[field_name] = min(max(getattr(p, field_name) * v[factor], lo), hi)
+        seed = {f: HeadformParams.__dataclass_fields__[f].default for f in SEED_ELASTIC_FIELDS}
+        return replace(p, **{**seed, **law.to_params(values)}), c
+
+    return apply
+
+
+def _law_effect(name: str) -> Effect:
+    """The skin law ``name`` of :data:`headform_lab.identification.LAWS` in place of the base
+    model's: its relaxation branch's modulus and time as factors of the base's (0.25x..4x) and
+    its other constants (:data:`SKIN_LAW_FREE`) free; the elastic constants the law does not
+    set are the seed's. The branch's constants stay inside the solver's parameter table
+    (:data:`headform.params.RANGES`: a base calibrated near 1e8 Pa is not moved past it)."""
+    law = LAWS[name]
+    visco = EFFECTS["skin_viscoelasticity"].parameters
+    branch = tuple(replace(q, scale=math.log(4.0), tolerance=0.0) for q in visco)
+    extra = tuple(
+        q for c in law.constants if c.name in SKIN_LAW_FREE for q in SKIN_LAW_FREE[c.name]
+    )
+    parameters = extra + branch
+    bounds = tuple(SKIN_LAW_BOUNDS_U.get(q.name, (-1.0, 1.0)) for q in parameters)
+    return Effect(
+        name=name,
+        kind="model",
+        parameters=parameters,
+        description=f"the skin law in place of the base model's: {law.description}",
+        signatures="the speed trend of peak and HIC and the pulse shape change together in the "
+        "way the law's rate dependence or compressibility sets; delta-v changes",
+        scalar_identifiable=True,
+        bounds_u=bounds,
+        design=_joint_design([_quadratic_design(1)] * len(parameters)),
+        has_null=False,
+        solver_parameters=tuple(
+            sorted({"skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent",
+                    *law.to_params({c.name: c.start for c in law.constants})})
+        ),
+        model_apply=_law_apply(name),
+    )
+
+
+SEED_ELASTIC_FIELDS = ("skin_c10_pa", "skin_c01_pa", "skin_bulk_modulus_pa")
+LAW_EFFECTS: dict[str, Effect] = {name: _law_effect(name) for name in LAWS}
+"""Each candidate skin law of the identification as a model effect, under its name: a
+hypothesis about the base model's form rather than an effect of a test series. The loop skips
+the law of its base model (:attr:`~headform_lab.loop.config.LoopConfig.base_law`)."""
+LIBRARY_NAMES: tuple[str, ...] = EFFECT_NAMES + tuple(LAW_EFFECTS)
+"""The loop's full library: the effects and the skin laws."""
 
 RECALIBRATION_G1_FACTOR = (0.2, 2.5)
 """Physical bounds of the recalibration's relaxation modulus factor (2.5 x the preset's
@@ -789,23 +938,27 @@ JOINT_EFFECTS: tuple[tuple[str, str], ...] = (
     ("support_compliance", "skin_stiffness_shift"),
     ("sensor_gain_error", "drop_height_error"),
     ("sensor_gain_error", "support_compliance"),
+    ("support_compliance", "mooney_rivlin_prony"),
+    ("support_compliance", "mooney_rivlin_power_law_flow"),
 )
 """The pairs of effects the loop also fits together (``A+B``): a compliant support with a
 refitted skin (both lengthen and soften the pulse), a sensor gain with a drop-height error (both
-scale the amplitude) or with a support compliance. Not every pair of everything: each pair costs
-simulations, and only pairs whose effects can mask each other need a joint fit."""
+scale the amplitude) or with a support compliance, and a compliant support with a skin law of
+the identification (seed Table 5's hand-release drops on their ground plate: the support
+restricted to that set-up, ``support_compliance@SETUP+LAW``). Not every pair of everything: each
+pair costs simulations, and only pairs whose effects can mask each other need a joint fit."""
 
 
 def _joint(a: Effect, b: Effect) -> Effect:
     """``a`` and ``b`` fitted together: their parameters side by side; at least one is a model
-    effect, and a measurement component must be a continuous chain change without a
-    resonance."""
+    effect, and a measurement component must be a continuous chain change with a null setting
+    and without a resonance."""
     components = (a, b)
     model = [c for c in components if c.is_model]
     measurement = [c for c in components if not c.is_model]
     if not model or len(measurement) > 1 or any(
-        c.parameters[0].choices or not c.has_null or c.components for c in components
-    ):  # fmt: skip
+        c.parameters[0].choices or c.components for c in components
+    ) or any(not c.has_null for c in measurement):  # fmt: skip
         raise InvalidParameterError("joint effect", f"{a.name}+{b.name}", "a declared pair")
     if any(c.chain(c.values(np.zeros(c.n_parameters))).resonance_hz for c in measurement):
         raise InvalidParameterError("joint effect", f"{a.name}+{b.name}", "no resonance")
@@ -847,10 +1000,16 @@ def setup_label(setup: str) -> str:
 @lru_cache(maxsize=256)
 def effect(name: str) -> Effect:
     """The effect of that name: a library effect, ``A+B`` for a declared pair of
-    :data:`JOINT_EFFECTS`, ``NAME@SETUP`` for a set-up effect restricted to the tests of one
-    set-up (``NAME@no_setup``: the tests without one), or :data:`RECALIBRATION`."""
+    :data:`JOINT_EFFECTS` (``A@SETUP+B``: its set-up effect A restricted to one set-up),
+    ``NAME@SETUP`` for a set-up effect restricted to the tests of one set-up (``NAME@no_setup``:
+    the tests without one), or :data:`RECALIBRATION`."""
     if name == RECALIBRATION.name:
         return RECALIBRATION
+    if "+" in name:
+        a, _, b = name.partition("+")
+        if (a.split("@")[0], b.split("@")[0]) not in JOINT_EFFECTS:
+            raise InvalidParameterError("effect", name, f"a pair of {list(JOINT_EFFECTS)}")
+        return _joint(effect(a), effect(b))
     if "@" in name:
         base, setup = name.split("@", 1)
         fx = effect(base)
@@ -859,13 +1018,10 @@ def effect(name: str) -> Effect:
                 "effect", name, "NAME@SETUP with a set-up effect NAME and a set-up"
             )
         return replace(fx, name=name, setup="" if setup == "no_setup" else setup)
-    if "+" in name:
-        a, _, b = name.partition("+")
-        if (a, b) not in JOINT_EFFECTS:
-            raise InvalidParameterError("effect", name, f"a pair of {list(JOINT_EFFECTS)}")
-        return _joint(effect(a), effect(b))
+    if name in LAW_EFFECTS:
+        return LAW_EFFECTS[name]
     if name not in EFFECTS:
-        raise InvalidParameterError("effect", name, f"one of {list(EFFECTS)}")
+        raise InvalidParameterError("effect", name, f"one of {list(LIBRARY_NAMES)}")
     return EFFECTS[name]
 
 

@@ -264,10 +264,15 @@ def cmd_loop(args: argparse.Namespace) -> int:
     effects = tuple(e.strip() for e in args.effects.split(",")) if args.effects else None
     try:
         if args.reference:
+            if args.base_law:
+                raise InvalidParameterError(
+                    "--base-law", args.base_law, "not with --reference (the reference "
+                    "series recalibrates the preset's law)"
+                )  # fmt: skip
             _loop_with_reference(args, effects)
         else:
             run_and_report(args.data_dir, args.out, effects=effects, verify_top=args.verify_top,
-                           refine_rounds=args.refine_rounds)  # fmt: skip
+                           refine_rounds=args.refine_rounds, base_law=args.base_law)  # fmt: skip
     except DataFormatError as exc:
         print(f"headform: error: {exc}", file=sys.stderr)
         return 2
@@ -382,6 +387,11 @@ def build_parser() -> argparse.ArgumentParser:
                          "model's viscoelastic skin constants on them first, then predict "
                          "each test as its paired reference record plus the model's "
                          "change")  # fmt: skip
+    lp.add_argument("--base-law", default=None, metavar="LAW",
+                    help="start from this skin law's stored calibration instead of the "
+                         "preset's (mooney_rivlin_prony: the seed's law calibrated on the "
+                         "376 mm drop alone); the other laws are then tried as "
+                         "effects")  # fmt: skip
     lp.set_defaults(func=cmd_loop)
     return parser
 

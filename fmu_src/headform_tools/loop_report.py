@@ -374,12 +374,17 @@ def run_and_report(
     effects: tuple[str, ...] | None = None,
     verify_top: int | None = None,
     refine_rounds: int = 2,
+    base_law: str | None = None,
 ) -> LoopResult:
     """``headform loop``: run the loop on a data set folder and write the report; print the
-    outcome."""
-    config = LoopConfig(refine_rounds=refine_rounds, verify_top=verify_top)
+    outcome. ``base_law``: start from that skin law's stored calibration
+    (:meth:`~headform_lab.loop.config.LoopConfig.for_base_law`; None: the preset)."""
+    settings: dict[str, object] = {"refine_rounds": refine_rounds, "verify_top": verify_top}
     if effects:
-        config = LoopConfig(effects=effects, refine_rounds=refine_rounds, verify_top=verify_top)
+        settings["effects"] = effects
+    config = (
+        LoopConfig.for_base_law(base_law, **settings) if base_law else LoopConfig(**settings)
+    )
     result = run_folder(data_dir, config)
     write_report(result, out_dir)
     r = result.report

@@ -22,11 +22,12 @@ from headform_lab.effects import (
     lab_processing,
     noise_bandwidth_fraction,
     record_chain_change,
+    reference_noise_whitening,
     sample_splines,
     sampled_trace,
 )
 from headform_lab.loop.config import LoopConfig
-from headform_lab.loop.simulation import simulate_trace
+from headform_lab.loop.simulation import prefetch, simulate_trace
 from headform_lab.measured import NoiseFloor, contact_onset_s, read_dataset, record_noise_floor
 from headform_lab.records import (
     FILTERS,
@@ -221,6 +222,9 @@ class Case:
     axis_mask: np.ndarray = field(default_factory=lambda: np.ones(3, dtype=bool))
     notes: tuple[str, ...] = ()
     anchor: Callable[[np.ndarray], np.ndarray] | None = None
+    reference_var_g2: np.ndarray | None = None
+    """A paired test's share of its reference records' noise variance per axis (g^2): the
+    reference's noise floor squared over the number of its records."""
     """The paired reference's mismatch to the base model, in model time
     (:class:`headform_lab.loop.pairing.Anchor`); subtracted from every model output."""
 
@@ -277,16 +281,35 @@ class Problem:
             y = y * c.axis_mask
         return y
 
-    def residual(self, i: int, y: np.ndarray) -> np.ndarray:
+    def residual(self, i: int, y: np.ndarray, settings: ChainSettings | None = None) -> np.ndarray:
+        """Test i's noise-weighted residual of the output ``y``.
+
+        A paired test's noise is its own and its reference record's. Where ``settings`` change
+        the chain, the reference's noise reaches the prediction through the change too, with
+        power |change(f)|^2 at each frequency (a resonance amplifies it near its frequency, a
+        lower class removes some): the difference is whitened to the errors-in-variables
+        weight, its spectrum scaled by sqrt((s_d^2 + s_r^2) / (s_d^2 + |change(f)|^2 s_r^2))
+        per axis (s_d, s_r the data's and the reference's noise floors), so that a change is
+        neither credited for the noise it removes from the reference nor blamed for the noise
+        it amplifies."""
         c = self.cases[i]
         if not self.scalar:
-            return ((y - c.measured_g) * (math.sqrt(c.rho) / self.sigma_axis_g[i])).ravel()
+            d = y - c.measured_g
+            if settings is not None and c.reference_var_g2 is not None:
+                d = self._whiten(i, d, settings)
+            return (d * (math.sqrt(c.rho) / self.sigma_axis_g[i])).ravel()
         model = scalar_metrics(c.time_s, y, tuple(c.scalar.metrics()))
         out = []
         for key, measured in c.scalar.metrics().items():
             unc = c.scalar.peak_uncertainty_pct if key == "peak_g" else c.scalar.hic_uncertainty_pct
             out.append(math.log(max(model[key], 1e-9) / measured) / (0.01 * unc))
         return np.array(out)
+
+    def _whiten(self, i: int, d: np.ndarray, settings: ChainSettings) -> np.ndarray:
+        c = self.cases[i]
+        return reference_noise_whitening(d, c.conditions.sample_rate_hz, c.analysed_filter,
+                                         settings, self.sigma_axis_g[i] ** 2,
+                                         c.reference_var_g2)  # fmt: skip
 
     def residual_size(self, i: int) -> int:
         c = self.cases[i]
@@ -430,6 +453,7 @@ def _align(problem: Problem, config: LoopConfig) -> None:
     """Initial shift per test from the contact onsets; spline domains that cover the shift
     window."""
     w = config.shift_window_s
+    prefetch([(c.params, c.drop) for c in problem.cases], config.n_workers)
     for i, c in enumerate(problem.cases):
         trace = simulate_trace(c.params, c.drop)
         t_end = float(trace.time_s[-1])

@@ -13,7 +13,7 @@ from headform_lab.effects import JOINT_EFFECTS, RECALIBRATION, effect, setup_lab
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import ScalarDataset, load_dataset, set_up
 from headform_lab.loop.errors import scalar_errors, series_errors
-from headform_lab.loop.fitting import fit_candidates, null_candidate
+from headform_lab.loop.fitting import CandidateFits, fit_candidates, null_candidate
 from headform_lab.loop.pairing import pair
 from headform_lab.loop.report import LoopResult, build_result, jsonable
 from headform_lab.loop.selection import select
@@ -36,11 +36,12 @@ def run_loop(
     problem = set_up(data, config)
     pairing = None if reference is None else pair(problem, reference, config)
     null = null_candidate(problem, config)
-    names = [n for n in config.effects if not problem.scalar or effect(n).scalar_identifiable]
-    skipped = [n for n in config.effects if n not in names]
+    effects = [n for n in config.effects if n != config.base_law]
+    names = [n for n in effects if not problem.scalar or effect(n).scalar_identifiable]
+    skipped = [n for n in effects if n not in names]
     names += setup_candidates(names, problem.setups)
     fits = fit_candidates(problem, names, null, config)
-    extra_names = joint_candidates(names) if config.joint else []
+    extra_names = joint_candidates(names, fits) if config.joint else []
     if config.recalibrates:
         extra_names.insert(0, RECALIBRATION.name)
     extra = fit_candidates(problem, extra_names, null, replace(config, verify_top=None))
@@ -61,10 +62,24 @@ def setup_candidates(names: list[str], setups: tuple[str, ...]) -> list[str]:
     return [f"{n}@{setup_label(s)}" for n in names if effect(n).setup_effect for s in setups]
 
 
-def joint_candidates(names: list[str]) -> list[str]:
+def joint_candidates(names: list[str], fits: CandidateFits | None = None) -> list[str]:
     """The declared pairs (:data:`~headform_lab.effects.JOINT_EFFECTS`) whose two effects are
-    both among ``names``."""
-    return [f"{a}+{b}" for a, b in JOINT_EFFECTS if a in names and b in names]
+    both among ``names``; and for a pair with a set-up effect, that effect restricted to a
+    set-up (``A@SETUP+B``) for each set-up on which the single effect restricted to it fitted
+    better (lower chi2, in ``fits``) than on every test: the data point at that set-up."""
+    out = []
+    chi2 = {} if fits is None else {n: c.fit.chi2 for n, c in fits.candidates.items()}
+    for a, b in JOINT_EFFECTS:
+        if a not in names or b not in names:
+            continue
+        out.append(f"{a}+{b}")
+        for restricted in (a, b):
+            variants = [n for n in chi2 if n.startswith(f"{restricted}@")]
+            out += [
+                f"{n}+{b}" if restricted == a else f"{a}+{n}"
+                for n in variants if restricted in chi2 and chi2[n] < chi2[restricted]
+            ]  # fmt: skip
+    return out
 
 
 def base_fit(

@@ -29,13 +29,16 @@ from headform_lab.effects import (
 )
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Problem
-from headform_lab.loop.simulation import simulate_trace, simulation_count
+from headform_lab.loop.simulation import Inputs, prefetch, simulate_trace, simulation_count
 
 LOCAL_WIDTH_U = 0.5
 """Width (unit coordinates) of the weights of the surrogate refit around the best simulation."""
 LOCAL_WEIGHT_FLOOR = 1e-3
+START_MARGIN = 0.01
+"""A fit's start lies at least this fraction of each coordinate's range inside its bounds."""
 
 Predict = Callable[[int, np.ndarray, float], np.ndarray]
+SettingsOf = Callable[[np.ndarray], ChainSettings | None]
 
 
 @dataclass
@@ -58,8 +61,12 @@ def lsq_fit(
     tests: list[int],
     shifts0_s: np.ndarray,
     config: LoopConfig,
+    settings_of: SettingsOf | None = None,
 ) -> Fit:
-    """Least squares over the k unit coordinates and one shift per test (of ``tests``)."""
+    """Least squares over the k unit coordinates and one shift per test (of ``tests``);
+    ``settings_of(u)``: the measurement chain change at ``u`` (a measurement effect's), whose
+    change of a paired reference record's noise the residual's weights take
+    (:meth:`~headform_lab.loop.dataset.Problem.residual`)."""
     n_s = len(tests) if problem.uses_shift else 0
     w_ms = config.shift_window_s * 1e3
     sizes = [problem.residual_size(i) for i in tests]
@@ -72,8 +79,9 @@ def lsq_fit(
     def fun(x: np.ndarray) -> np.ndarray:
         u = x[:k]
         s = shifts(x)
+        settings = None if settings_of is None else settings_of(u)
         return np.concatenate(
-            [problem.residual(i, predict(i, u, s[j])) for j, i in enumerate(tests)]
+            [problem.residual(i, predict(i, u, s[j]), settings) for j, i in enumerate(tests)]
         )
 
     x0 = np.concatenate([np.asarray(u0, dtype=float)[:k], np.zeros(n_s)])
@@ -86,6 +94,10 @@ def lsq_fit(
         lo = np.array([b[0] for b in bounds_u[:k]] + [-w_ms] * n_s)
         hi = np.array([b[1] for b in bounds_u[:k]] + [w_ms] * n_s)
         x0 = np.clip(x0, lo, hi)
+        # A start on a bound would be moved only 1e-10 inside, and the trust region's first
+        # radius is |x0|: the fit then stops where it starts. Start 1 % of the range inside.
+        margin = START_MARGIN * (hi[:k] - lo[:k])
+        x0[:k] = np.clip(x0[:k], lo[:k] + margin, hi[:k] - margin)
         kwargs: dict[str, object] = {}
         if n_s and k + n_s > 1:
             sparsity = np.zeros((sum(sizes), k + n_s))
@@ -116,10 +128,12 @@ class Surrogate:
     nearby simulations dominate), shifted to pass exactly through that point (space mapping).
     """
 
-    def __init__(self, fx: Effect, problem: Problem) -> None:
+    def __init__(self, fx: Effect, problem: Problem, workers: int = 1) -> None:
         self.fx = fx
         self.problem = problem
         self.nodes = [np.array(u, dtype=float) for u in fx.design]
+        prefetch([model_inputs(problem, i, fx, u) for u in self.nodes
+                  for i in range(len(problem.cases))], workers)  # fmt: skip
         self.splines = [
             [self._spline(i, u) for u in self.nodes] for i in range(len(problem.cases))
         ]
@@ -170,14 +184,19 @@ def _quad_terms(u: np.ndarray) -> np.ndarray:
     return np.array(terms)
 
 
-def model_spline(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> CubicSpline:
-    """The test's model trace (with the model effect ``fx`` at ``u`` where it applies: an
+def model_inputs(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> Inputs:
+    """The solver inputs of test i with the model effect ``fx`` at ``u`` where it applies (an
     effect restricted to a set-up leaves the other set-ups' tests as they are)."""
     c = problem.cases[i]
-    params, drop = c.params, c.drop
-    if fx is not None and fx.applies_to(c.conditions):
-        params, drop = fx.apply_model(params, drop, fx.values(u))
-    trace = simulate_trace(params, drop)
+    if fx is None:
+        return c.params, c.drop
+    return fx.apply_to_test(c.conditions, c.params, c.drop, fx.values(u))
+
+
+def model_spline(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> CubicSpline:
+    """The test's model trace (:func:`model_inputs`) sampled for its chain."""
+    c = problem.cases[i]
+    trace = simulate_trace(*model_inputs(problem, i, fx, u))
     return sampled_trace(trace.time_s, trace.accel_g, *c.domain_s, c.conditions.sample_rate_hz)
 
 
@@ -202,14 +221,27 @@ def fixed_at(predict: Predict, u: np.ndarray) -> Callable[[int, float], np.ndarr
 
 
 def fit_shifts(problem: Problem, predict_fixed: Callable, shifts0: np.ndarray,
-               config: LoopConfig, tests: list[int] | None = None) -> Fit:  # fmt: skip
-    """The time shifts alone (a prediction without parameters)."""
+               config: LoopConfig, tests: list[int] | None = None,
+               settings: ChainSettings | None = None) -> Fit:  # fmt: skip
+    """The time shifts alone (a prediction without parameters; ``settings``: its chain
+    change, as in :func:`lsq_fit`)."""
     tests = list(range(len(problem.cases))) if tests is None else tests
     return lsq_fit(problem, lambda i, u, s: predict_fixed(i, s), 0, (), np.zeros(0), tests,
-                   shifts0, config)  # fmt: skip
+                   shifts0, config, lambda u: settings)  # fmt: skip
+
+
+def settings_function(fx: Effect) -> SettingsOf | None:
+    """The measurement chain change of ``fx`` at its unit coordinates (None for a model effect
+    without a measurement component)."""
+    if not fx.is_model:
+        return lambda u: fx.chain(fx.values(u))
+    if any(not c.is_model for c in fx.components):
+        return fx.chain_part
+    return None
 
 
 def null_candidate(problem: Problem, config: LoopConfig) -> Candidate:
+    prefetch([(c.params, c.drop) for c in problem.cases], config.n_workers)
     splines = [model_spline(problem, i, None, np.zeros(0)) for i in range(len(problem.cases))]
 
     def predict_fixed(i: int, s: float) -> np.ndarray:
@@ -230,7 +262,8 @@ def _measurement_candidate(
         for index in fx.choices_to_try([c.conditions for c in problem.cases]):
             u = np.array([float(index)])
             try:
-                fit = fit_shifts(problem, fixed_at(predict, u), null.fit.shifts_s, config)
+                fit = fit_shifts(problem, fixed_at(predict, u), null.fit.shifts_s, config,
+                                 settings=fx.chain(fx.values(u)))  # fmt: skip
             except InvalidParameterError:
                 continue  # e.g. a record shorter than one period of the class (CFC 60)
             fit.u = u
@@ -244,7 +277,7 @@ def _measurement_candidate(
     best = None
     for start in fx.starts(quiet_mean_g):
         fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, np.array(start), all_tests,
-                      null.fit.shifts_s, config)  # fmt: skip
+                      null.fit.shifts_s, config, settings_function(fx))  # fmt: skip
         if best is None or fit.chi2 < best.chi2:
             best = fit
     return Candidate(fx.name, fx.n_parameters, best, fx.values(best.u), fixed_at(predict, best.u))
@@ -257,15 +290,15 @@ def _model_candidate(
     surrogate covers the model component's coordinates, the measurement component changes the
     chain)."""
     part, index = fx.model_part
-    surrogate = Surrogate(part, problem)
+    surrogate = Surrogate(part, problem, config.n_workers)
     index_a = np.array(index)
 
     def predict(i: int, u: np.ndarray, s: float) -> np.ndarray:
         return surrogate.predict(i, u[index_a], s, fx.chain_part(u))
 
     all_tests = list(range(len(problem.cases)))
-    fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u,
-                  np.zeros(fx.n_parameters), all_tests, null.fit.shifts_s, config)  # fmt: skip
+    fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, np.zeros(fx.n_parameters),
+                  all_tests, null.fit.shifts_s, config, settings_function(fx))  # fmt: skip
     cand = Candidate(fx.name, fx.n_parameters, fit, fx.values(fit.u),
                      fixed_at(predict, fit.u), verified=False)  # fmt: skip
     return cand, surrogate, predict
@@ -284,6 +317,8 @@ def _verify(
     best: tuple[float, np.ndarray, list[CubicSpline], Fit] | None = None
     log = []
     for round_no in range(config.refine_rounds + 1):
+        prefetch([model_inputs(problem, i, part, u[index_a]) for i in all_tests],
+                 config.n_workers)  # fmt: skip
         splines = [model_spline(problem, i, part, u[index_a]) for i in all_tests]
         settings = fx.chain_part(u)
 
@@ -291,7 +326,7 @@ def _verify(
                   settings: ChainSettings | None = settings) -> np.ndarray:  # fmt: skip
             return problem.output(i, [splines[i]], np.ones(1), s, settings)
 
-        true_fit = fit_shifts(problem, fixed, shifts, config)
+        true_fit = fit_shifts(problem, fixed, shifts, config, settings=settings)
         log.append({"round": round_no, "u": [float(v) for v in u], "chi2": true_fit.chi2})
         improved = best is None or true_fit.chi2 < best[0]
         surrogate.add_verified(u[index_a], splines, improved)
@@ -300,7 +335,7 @@ def _verify(
         if round_no == config.refine_rounds:
             break
         refit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, best[1],
-                        all_tests, best[3].shifts_s, config)  # fmt: skip
+                        all_tests, best[3].shifts_s, config, settings_function(fx))  # fmt: skip
         if np.max(np.abs(refit.u - best[1])) < 1e-3:
             break
         u, shifts = refit.u, refit.shifts_s

@@ -101,7 +101,8 @@ def pair(
         names = tuple(ref_problem.cases[j].name for j in found)
         c.anchor = Anchor(names, tuple(mismatch[j] for j in found))
         ref_var = np.mean([ref_problem.sigma_axis_g[j] ** 2 for j in found], axis=0)
-        problem.sigma_axis_g[i] = np.sqrt(problem.sigma_axis_g[i] ** 2 + ref_var / len(found))
+        c.reference_var_g2 = ref_var / len(found)
+        problem.sigma_axis_g[i] = np.sqrt(problem.sigma_axis_g[i] ** 2 + c.reference_var_g2)
         entries.append({"test": c.name, "references": list(names)})
     return {
         "paired": bool(entries),

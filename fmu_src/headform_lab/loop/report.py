@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from headform.params import G_UNIT_M_PER_S2, MODEL_VERSION
-from headform_lab.effects import Effect, effect
+from headform_lab.effects import Effect, effect, setup_label
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Case, Problem, ScalarDataset, noise_groups, scalar_metrics
 from headform_lab.loop.errors import scalar_errors, series_errors, set_errors
@@ -76,8 +76,8 @@ def build_result(
     before = errors(null)
     after_cand = chosen or null
     after = errors(after_cand)
-    ranked_report = [_candidate_entry(sel, c, errors(c), cases[0]) for c in sel.ranked]
-    joint_report = [_candidate_entry(sel, c, errors(c), cases[0]) for c in sel.joint]
+    ranked_report = [_candidate_entry(sel, c, errors(c), cases) for c in sel.ranked]
+    joint_report = [_candidate_entry(sel, c, errors(c), cases) for c in sel.joint]
     per_test = [
         _test_entry(problem, data, i, (null, after_cand), (before[i], after[i]))
         for i in range(len(cases))
@@ -91,7 +91,7 @@ def build_result(
         "decision": sel.decision,
         "ambiguous_between": sel.ambiguous_with,
         "effects_ranked": ranked_report,
-        "recalibration": _recalibration_entry(sel, errors, cases[0]),
+        "recalibration": _recalibration_entry(sel, errors, cases),
         "joint_effects_ranked": joint_report,
         "error_before": set_errors(before),
         "error_after": set_errors(after),
@@ -108,6 +108,7 @@ def build_result(
             "base_params": dict(config.base_params),
             "recalibrate": config.recalibrates,
             "joint": config.joint,
+            "base_law": config.base_law,
         },
         "simulations": simulation_count() - sims_start,
         "wall_s": time.perf_counter() - t_start,
@@ -118,7 +119,7 @@ def build_result(
             "after": signatures(problem, after_cand, outputs(after_cand)),
         }
     if chosen is not None and effect(chosen.name).is_model:
-        report["model_change"] = solver_inputs(effect(chosen.name), chosen.values, cases[0])
+        report["model_change"] = solver_inputs(effect(chosen.name), chosen.values, cases)
     shown = chosen or (sel.claimable[0] if sel.decision == "ambiguous" else null)
     report["plotted_after"] = shown.name
     curves = _curves(problem, outputs(null), outputs(shown))
@@ -139,7 +140,8 @@ def _single_best(sel: Selection) -> str | None:
 
 
 def _recalibration_entry(
-    sel: Selection, errors: Callable[[Candidate], list[dict[str, float | None]]], first: Case
+    sel: Selection, errors: Callable[[Candidate], list[dict[str, float | None]]],
+    cases: list[Case],
 ) -> dict[str, object] | None:
     """The report's ``recalibration``: the recalibration candidate's fit, its dBIC, the rule
     every other claim must meet against it and what it found (None with a reference series)."""
@@ -172,7 +174,7 @@ def _recalibration_entry(
         "n_parameters": r.k,
         "verified": r.verified,
         "error_after": set_errors(errors(r)),
-        "solver_inputs": solver_inputs(fx, r.values, first),
+        "solver_inputs": solver_inputs(fx, r.values, cases),
         "rule": f"a claim of an effect other than a recalibration of the same constants needs "
         f"dBIC at least {sel.claim_threshold:g} below the recalibration's",
         "finding": finding,
@@ -181,7 +183,7 @@ def _recalibration_entry(
 
 
 def _candidate_entry(
-    sel: Selection, c: Candidate, errors: list[dict[str, float | None]], first: Case
+    sel: Selection, c: Candidate, errors: list[dict[str, float | None]], cases: list[Case]
 ) -> dict[str, object]:
     """One candidate of ``effects_ranked`` or ``joint_effects_ranked`` (``errors``: its errors
     per test)."""
@@ -206,7 +208,7 @@ def _candidate_entry(
         "claimable": c in sel.claimable,
         "at_bound": sel.at_bound(c),
         "error_after": set_errors(errors),
-        "solver_inputs": solver_inputs(fx, c.values, first) if fx.is_model else None,
+        "solver_inputs": solver_inputs(fx, c.values, cases) if fx.is_model else None,
         "simulations": c.simulations,
         "note": c.note,
         "refine_log": c.refine_log,
@@ -378,16 +380,29 @@ def signatures(problem: Problem, cand: Candidate, outputs: list[np.ndarray]) -> 
     }
 
 
-def solver_inputs(fx: Effect, values: dict, case: Case) -> dict[str, object]:
-    """The solver inputs the effect changes, for the first test of the set."""
-    params, drop = fx.apply_model(case.params, case.drop, values)
+def solver_inputs(fx: Effect, values: dict, cases: list[Case]) -> dict[str, object]:
+    """The solver inputs the effect changes, for the first test of each set-up: a headform
+    input under its name where every set-up's change is the same, under ``SETUP.name`` where it
+    is not (a pair with a component restricted to a set-up); a drop condition under
+    ``TEST.name``."""
+    per_setup: dict[str, dict[str, object]] = {}
     out: dict[str, object] = {}
-    for key, value in params.to_dict().items():
-        if value != case.params.to_dict()[key]:
-            out[key] = value
-    for key in ("drop_height_m", "impact_angle_deg", "angular_velocity_rad_per_s"):
-        if getattr(drop, key) != getattr(case.drop, key):
-            out[f"{case.name}.{key}"] = getattr(drop, key)
+    firsts = {c.conditions.setup: c for c in reversed(cases)}
+    for setup, case in sorted(firsts.items()):
+        params, drop = fx.apply_to_test(case.conditions, case.params, case.drop, values)
+        base = case.params.to_dict()
+        per_setup[setup] = {k: v for k, v in params.to_dict().items() if v != base[k]}
+        for key in ("drop_height_m", "impact_angle_deg", "angular_velocity_rad_per_s"):
+            if getattr(drop, key) != getattr(case.drop, key):
+                out[f"{case.name}.{key}"] = getattr(drop, key)
+    changes = list(per_setup.values())
+    for key in sorted({k for change in changes for k in change}):
+        if all(key in c and c[key] == changes[0].get(key) for c in changes):
+            out[key] = changes[0][key]
+        else:
+            out.update(
+                {f"{setup_label(s)}.{key}": c[key] for s, c in per_setup.items() if key in c}
+            )
     return out
 
 

@@ -38,6 +38,7 @@ from headform_lab.loop.fitting import (
     fit_shifts,
     fixed_at,
     lsq_fit,
+    settings_function,
 )
 
 
@@ -202,6 +203,7 @@ def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
     if n < 2:
         return None
     total = 0.0
+    settings_of = settings_function(fx) or (lambda u: None)
     for i in range(n):
         others = [j for j in range(n) if j != i]
         if fx.parameters[0].choices:
@@ -210,7 +212,7 @@ def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
                 u = np.array([float(index)])
                 try:
                     fit = fit_shifts(problem, fixed_at(predict, u), cand.fit.shifts_s[others],
-                                     config, others)  # fmt: skip
+                                     config, others, settings_of(u))  # fmt: skip
                 except InvalidParameterError:
                     continue
                 if best is None or fit.chi2 < best[0]:
@@ -218,8 +220,9 @@ def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
             u = best[1]
         else:
             fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, cand.fit.u, others,
-                          cand.fit.shifts_s[others], config)  # fmt: skip
+                          cand.fit.shifts_s[others], config, settings_function(fx))  # fmt: skip
             u = fit.u
-        pred = fit_shifts(problem, fixed_at(predict, u), cand.fit.shifts_s[[i]], config, [i])
+        pred = fit_shifts(problem, fixed_at(predict, u), cand.fit.shifts_s[[i]], config, [i],
+                          settings_of(u))  # fmt: skip
         total += pred.chi2
     return total
