@@ -84,10 +84,14 @@ def skin_discretisation(
     level: int,
     divisions: int | None = None,
     layers: int | None = None,
+    side_rows: int | None = None,
+    pole_grading: float = 0.0,
 ) -> tuple[SkinMesh, np.ndarray, np.ndarray, np.ndarray]:
     """The skin mesh and its element reference quantities (Bbar, V0, hourglass moments hx),
     read-only (:func:`mesh_setup` caches them per geometry)."""
-    mesh = build_skin_mesh(inner_radius_m, outer_radius_m, level, divisions, layers)
+    mesh = build_skin_mesh(
+        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading
+    )
     arrays = (mesh.nodes_m, mesh.hexes, *reference_quantities(mesh.nodes_m, mesh.hexes))
     for a in arrays:
         a.flags.writeable = False
@@ -117,11 +121,13 @@ def mesh_setup(
     level: int,
     divisions: int | None = None,
     layers: int | None = None,
+    side_rows: int | None = None,
+    pole_grading: float = 0.0,
 ) -> MeshSetup:
     """The geometry-only part of a simulation's set-up, cached per geometry (a drop's set-up
     took 7 ms, 4.5 of them for these)."""
     mesh, bbar, vol0, hx = skin_discretisation(
-        inner_radius_m, outer_radius_m, level, divisions, layers
+        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading
     )
     outer = mesh.outer_nodes
     surface = surface_points(mesh.nodes_m[outer], mesh.quads, outer, outer_radius_m)
@@ -217,7 +223,10 @@ class Simulation:
         p = self.params
         core_r = 0.5 * p.core_diameter_m
         divisions, layers = p.mesh_divisions or None, p.mesh_layers or None
-        geometry = mesh_setup(core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers)
+        geometry = mesh_setup(
+            core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers,
+            p.mesh_side_rows or None, p.mesh_pole_grading,
+        )  # fmt: skip
         mesh, bbar, vol0 = geometry.mesh, geometry.bbar, geometry.vol0
         self.mesh = mesh
         mass = np.zeros(mesh.n_nodes)
