@@ -9,11 +9,12 @@ thickness give 600 hexahedra and 963 nodes, the seed paper's mesh. ``divisions``
 and through the thickness apart. Node layer 0 is the inner surface (bonded to the rigid core), the
 last layer the outer (contact) surface.
 
-Graded meshes (``pole_grading``, ``side_rows``) keep the topology of the cube-sphere and move or
-drop node lines: the pole face's lines are finer at the pole than at the face's edge (the
-vertical drops' contact patch, smallest at low drops, lands there), and the side faces carry
-fewer node rows whose spacing grows from the pole face's edge step towards the rim, where no
-drop of the GTR 9 angles (up to 40 deg off the pole at the child's) makes contact.
+Graded meshes keep the topology of the cube-sphere: ``side_rows`` gives the side faces fewer node
+rows, their spacing growing geometrically from the pole face's step towards the rim, where no
+drop at the GTR 9 angles (up to 40 deg off the pole, the child's) makes contact, and
+``pole_grading`` then moves every node along its meridian (:func:`polar_grading`): finer
+spacing in a cap of about 50 deg around the pole (the vertical drops' patch, smallest at low
+drops, and the angled ones'), coarser towards the rim.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
+
+QUARTER_PI = 0.25 * np.pi
 
 
 @dataclass(frozen=True)
@@ -52,44 +55,30 @@ class SkinMesh:
         return np.arange(self.n_surface_nodes) + self.n_layers * self.n_surface_nodes
 
 
-QUARTER_PI = 0.25 * np.pi
+def polar_grading(theta: np.ndarray, grading: float) -> np.ndarray:
+    """The graded mesh's polar angle (rad from the pole, 0..pi/2) of a node at ``theta`` on the
+    uniform mesh: f(theta) = theta (1 - a + a s^2), s = theta / (pi/2), a = ``grading`` in
+    [0, 0.5]. f keeps the pole and the rim, and its slope 1 - a + 3 a s^2 (monotone, > 0) is
+    1 - a at the pole, below 1 out to theta = 52 deg (the GTR 9 angles' contact patches, the
+    child's at 40 deg with its ~13 deg half-width included, are finer than on the uniform mesh)
+    and 1 + 2 a at the rim."""
+    s = theta / (2.0 * QUARTER_PI)
+    return theta * (1.0 - grading + grading * s * s)
 
 
-def pole_face_angles(n: int, grading: float = 0.0) -> np.ndarray:
-    """Equi-angular coordinates (rad, -pi/4..pi/4) of the ``n + 1`` node lines of the pole face
-    along each axis: pi/4 g(x) at x = -1..1 evenly spaced, g(x) = x (1 - a + a x^2) with
-    a = ``grading`` in [0, 0.5], so that the step is (1 - a) times the uniform one at the pole
-    and grows monotonically (g'' > 0 for x > 0) to (1 + 2 a) times it at the face's edge; a = 0
-    is the uniform equi-angular spacing."""
-    if grading == 0.0:
-        return np.linspace(-QUARTER_PI, QUARTER_PI, n + 1)
-    x = np.linspace(-1.0, 1.0, n + 1)
-    return QUARTER_PI * x * (1.0 - grading + grading * x * x)
-
-
-def max_side_rows(n: int, grading: float = 0.0) -> int:
-    """The most node rows a side face can have (:func:`side_row_angles`): as many steps of the
-    pole face's edge step as fit between the pole face and the rim (n / 2 with no grading)."""
-    angles = pole_face_angles(n, grading)
-    return int(QUARTER_PI / (angles[-1] - angles[-2]) + 1e-9)
-
-
-def side_row_angles(n: int, rows: int, grading: float = 0.0) -> np.ndarray:
+def side_row_angles(n: int, rows: int) -> np.ndarray:
     """Equi-angular coordinates (rad, -pi/4 at the pole face's edge to 0 at the rim) of the
-    ``rows + 1`` node rows of the side faces, 1 <= rows <= :func:`max_side_rows`: steps growing
-    geometrically from the pole face's step at its edge (so the spacing is continuous across
-    the face's edge) with the ratio that makes ``rows`` of them reach the rim."""
-    if not 1 <= rows <= max_side_rows(n, grading):
-        raise ValueError(f"side rows must be 1..{max_side_rows(n, grading)}, got {rows}")
-    if grading == 0.0 and rows == n // 2:
-        return np.linspace(-QUARTER_PI, QUARTER_PI, n + 1)[: n // 2 + 1]
-    angles = pole_face_angles(n, grading)
-    step = float(angles[-1] - angles[-2])
+    ``rows + 1`` node rows of the side faces, 1 <= rows <= n / 2: steps growing geometrically
+    from the pole face's step pi / (2 n) (the spacing is continuous across the face's edge) with
+    the ratio that makes ``rows`` of them reach the rim; ``rows = n / 2`` is the uniform mesh."""
+    if not 1 <= rows <= n // 2:
+        raise ValueError(f"side rows must be 1..{n // 2}, got {rows}")
+    uniform = np.linspace(-QUARTER_PI, QUARTER_PI, n + 1)[: n // 2 + 1]
+    if rows == n // 2:
+        return uniform
+    step = 2.0 * QUARTER_PI / n
     powers = np.arange(rows)
-    if rows * step >= QUARTER_PI * (1.0 - 1e-12):
-        ratio = 1.0
-    else:
-        ratio = brentq(lambda q: step * np.sum(q**powers) - QUARTER_PI, 1.0, QUARTER_PI / step)
+    ratio = brentq(lambda q: step * np.sum(q**powers) - QUARTER_PI, 1.0, QUARTER_PI / step)
     steps = step * ratio**powers
     return -QUARTER_PI + np.concatenate([[0.0], np.cumsum(steps * (QUARTER_PI / steps.sum()))])
 
@@ -97,11 +86,12 @@ def side_row_angles(n: int, rows: int, grading: float = 0.0) -> np.ndarray:
 def _cube_sphere_lower_hemisphere(
     n: int, side_rows: int | None = None, pole_grading: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Unit-sphere points and quads of the lower hemisphere of an equi-angular cube-sphere
-    (``side_rows`` None: :func:`max_side_rows`)."""
+    """Unit-sphere points and quads of the lower hemisphere of an equi-angular cube-sphere with
+    ``side_rows`` (None: n / 2) rows on the side faces, graded by ``pole_grading``."""
     if n % 2:
         raise ValueError(f"cube-sphere face division n={n} must be even")
-    t = np.tan(pole_face_angles(n, pole_grading))
+    angles = np.linspace(-QUARTER_PI, QUARTER_PI, n + 1)
+    t = np.tan(angles)
     points: list[np.ndarray] = []
     quads: list[tuple[int, int, int, int]] = []
 
@@ -116,8 +106,7 @@ def _cube_sphere_lower_hemisphere(
 
     u, w = np.meshgrid(t, t, indexing="ij")
     add_face(np.stack([u, w, -np.ones_like(u)], axis=-1))
-    rows = max_side_rows(n, pole_grading) if side_rows is None else side_rows
-    lower = np.tan(side_row_angles(n, rows, pole_grading))
+    lower = t[: n // 2 + 1] if side_rows is None else np.tan(side_row_angles(n, side_rows))
     for axis, sign in ((0, 1.0), (1, 1.0), (0, -1.0), (1, -1.0)):
         a, b = np.meshgrid(t, lower, indexing="ij")
         grid = np.empty(a.shape + (3,))
@@ -134,6 +123,13 @@ def _cube_sphere_lower_hemisphere(
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
     pts = unit[first[order]]
+    if pole_grading:
+        rho = np.hypot(pts[:, 0], pts[:, 1])
+        theta = np.arctan2(rho, -pts[:, 2])
+        graded = polar_grading(theta, pole_grading)
+        # sin(f) / sin(theta) scales the horizontal components; its limit at the pole is f'(0)
+        scale = np.where(rho > 0.0, np.sin(graded) / np.maximum(rho, 1e-300), 1.0 - pole_grading)
+        pts = np.column_stack([scale * pts[:, 0], scale * pts[:, 1], -np.cos(graded)])
     quad_arr = rank[inverse.ravel()][np.asarray(quads)]
     centres = pts[quad_arr].mean(axis=1)
     normals = np.cross(
@@ -155,10 +151,10 @@ def build_skin_mesh(
 ) -> SkinMesh:
     """Skin mesh between the core radius and the outer radius at refinement ``level`` (>= 1):
     ``divisions`` (even, >= 4; default ``10 * level``) quads along an edge of the pole face,
-    ``layers`` (>= 1; default ``2 * level``) element layers through the thickness, the pole
-    face graded by ``pole_grading`` in [0, 0.5] (:func:`pole_face_angles`) and ``side_rows``
-    node rows on the side faces (:func:`side_row_angles`; None: as many as fit, n / 2 with no
-    grading). The defaults give the uniform equi-angular mesh."""
+    ``layers`` (>= 1; default ``2 * level``) element layers through the thickness, ``side_rows``
+    node rows on the side faces (1..n / 2, :func:`side_row_angles`; None: n / 2) and the nodes'
+    polar angles graded by ``pole_grading`` in [0, 0.5] (:func:`polar_grading`). The defaults
+    give the uniform equi-angular mesh."""
     if not (isinstance(level, int) and level >= 1):
         raise ValueError(f"mesh level must be an integer >= 1, got {level!r}")
     n = 10 * level if divisions is None else divisions
@@ -173,13 +169,8 @@ def build_skin_mesh(
         )
     if not 0.0 <= pole_grading <= 0.5:
         raise ValueError(f"mesh pole grading must be in [0, 0.5], got {pole_grading!r}")
-    if side_rows is not None and not (
-        isinstance(side_rows, int) and 1 <= side_rows <= max_side_rows(n, pole_grading)
-    ):
-        raise ValueError(
-            f"mesh side rows must be an integer 1..{max_side_rows(n, pole_grading)}, "
-            f"got {side_rows!r}"
-        )
+    if side_rows is not None and not (isinstance(side_rows, int) and 1 <= side_rows <= n // 2):
+        raise ValueError(f"mesh side rows must be an integer 1..{n // 2}, got {side_rows!r}")
     unit, quads = _cube_sphere_lower_hemisphere(n, side_rows, pole_grading)
     radii = np.linspace(inner_radius_m, outer_radius_m, n_layers + 1)
     ns = unit.shape[0]

@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
-from headform.mesh import max_side_rows
-
 GRAVITY_M_PER_S2 = 9.81
 """Gravity of the drop (the seed's value); also used for v = sqrt(2 g H)."""
 G_UNIT_M_PER_S2 = 9.80665
@@ -99,7 +97,7 @@ declares it as min/max. The coupled rules are checked on top of it by ``validate
 diameter_m - core_diameter_m in SKIN_DIAMETER_EXCESS_M, |offsets| <= OFFSET_PER_CORE_DIAMETER x
 core_diameter_m, the inertia triangle rule, skin_bulk_modulus_pa >= 2 x shear modulus, Drucker
 stability of (skin_c10_pa, skin_c01_pa), mesh_divisions 0 or an even 4..60, mesh_side_rows
-at most headform.mesh.max_side_rows, and
+at most half the divisions, and
 contact_stiffness_factor 0 or at least PENALTY_FACTOR_MIN."""
 
 
@@ -152,11 +150,11 @@ class HeadformParams:
     """Element layers through the skin (0 = 2 x mesh_level, the seed's 2)."""
     mesh_side_rows: int = 0
     """Node rows on each side face between the pole face and the rim, spaced geometrically from
-    the pole face's edge step (headform.mesh.side_row_angles); 0 = as many as fit (n / 2, the
-    uniform spacing, with no pole grading). See MESHES["graded"]."""
+    the pole face's step (headform.mesh.side_row_angles); 0 = half the divisions (the uniform
+    spacing). See MESHES["graded"]."""
     mesh_pole_grading: float = 0.0
-    """Grading a of the pole face's node lines: a step of (1 - a) x the uniform one at the pole,
-    (1 + 2 a) x at the face's edge (headform.mesh.pole_face_angles); 0 = uniform."""
+    """Grading a of the nodes' polar angles: spacing (1 - a) x the uniform mesh's at the pole,
+    finer out to 52 deg, (1 + 2 a) x at the rim (headform.mesh.polar_grading); 0 = uniform."""
     hourglass_coefficient: float = 0.015
     contact_stiffness_factor: float = 0.0
     """0 = the kinematic rigid wall (the default, nothing to tune); > 0 = a penalty contact of
@@ -226,14 +224,11 @@ class HeadformParams:
         _check_integer("mesh_side_rows", self.mesh_side_rows)
         _check_table("mesh_pole_grading", self.mesh_pole_grading)
         n = divisions or 10 * self.mesh_level
-        rows_max = max_side_rows(n, self.mesh_pole_grading)
-        if self.mesh_side_rows > rows_max:
+        if self.mesh_side_rows > n // 2:
             raise InvalidParameterError(
                 "mesh_side_rows",
                 self.mesh_side_rows,
-                f"0 or an integer 1..{rows_max} (the pole face's edge steps that fit between "
-                f"it and the rim at mesh_divisions {n}, mesh_pole_grading "
-                f"{self.mesh_pole_grading:g})",
+                f"0 or an integer 1..{n // 2} (half of the {n} divisions)",
             )
         for name in (
             "hourglass_coefficient",
@@ -327,10 +322,10 @@ MESHES: dict[str, dict[str, int | float]] = {
     "converged": {"mesh_level": 1, "mesh_divisions": 28, "mesh_layers": 4},
     "graded": {
         "mesh_level": 1,
-        "mesh_divisions": 24,
+        "mesh_divisions": 22,
         "mesh_layers": 3,
-        "mesh_side_rows": 6,
-        "mesh_pole_grading": 0.15,
+        "mesh_side_rows": 5,
+        "mesh_pole_grading": 0.25,
     },
 }
 """Named skin meshes: the default (14 x 2, 1176 elements), the seed paper's 600 elements (10
@@ -338,10 +333,11 @@ divisions x 2 layers, 12 mm faces: for reproducing the paper; its contact is res
 three rings of nodes), mesh level 2 (20 x 4, 4800 elements: the older studies' reference, itself
 up to 4.7 % from a converged mesh at 500 mm) and the converged mesh (28 x 4, 9408 elements: within
 2.1 % of 40 x 4 at every drop of ``examples/mesh_convergence_study.py``, about 15 times the
-default's cost). The graded mesh (3456 elements: a 24 x 24 pole face graded 0.15, 3.2 deg
-steps at the pole to 4.7 deg at its edge, six side rows to the rim, three layers) is within
-2 % of 40 x 4 in peak and HIC36 at every drop of the study and its tilts, at about a third of
-the converged mesh's elements and 1.2 times its step (the study's table has the cost)."""
+default's cost). The graded mesh (2772 elements: 22 divisions, five side rows growing to the
+rim, three layers, polar angles graded 0.25: 3.1 deg steps at the pole, 5.1 deg at the rim
+on the pole face's axes) is within 2 % of 40 x 4 in peak and HIC36 at every drop of the study
+and its tilts, with 0.29 times the converged mesh's elements and twice its step (the study
+has the cost)."""
 
 
 def preset(name: str, mesh: str = "default", **overrides: object) -> HeadformParams:
