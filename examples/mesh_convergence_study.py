@@ -13,7 +13,9 @@ Three questions, each a table of the study:
    the 40 x 4 mesh (19,200 elements).
 2. **How far is each mesh from it?** The default (14 x 2) and candidate meshes at every height
    from 200 to 950 mm, at the GTR 9 angles and for the child, peak and HIC36 error against the
-   reference.
+   reference, with each mesh's time step and wall time; the graded mesh (``MESHES["graded"]``:
+   22 divisions, 5 side rows, polar grading 0.25, 3 layers) among them, and the largest error
+   of each against 20 x 4 (mesh level 2, the issue's yardstick).
 3. **How much does the result depend on where the nodes fall?** The 500 mm drop at impact
    angles of 0, 2, 5 and 10 degrees (a tilt moves the contact patch over the nodes; the physics
    barely changes): the spread over the angles is the mesh's alignment scatter, which a
@@ -26,7 +28,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from headform.params import DropConditions, preset
+from headform.params import MESHES, DropConditions, preset
 from headform.solver import simulate_drop
 from headform_tools.studies import write_study
 
@@ -35,8 +37,15 @@ REFERENCE = (40, 4)
 FAMILY_DIVISIONS = (14, 16, 18, 20, 24, 28, 32)
 """In-plane divisions of the four-layer family (question 1)."""
 FAMILY_HEIGHTS_M = (0.376, 0.5, 0.95)
-CANDIDATES = ((14, 2), (18, 2), (20, 3), (24, 3), (20, 4), (28, 4))
-"""(divisions, layers): the default, meshes of up to twice its cost, mesh level 2, 28 x 4."""
+GRADED = (
+    MESHES["graded"]["mesh_divisions"],
+    MESHES["graded"]["mesh_layers"],
+    MESHES["graded"]["mesh_side_rows"],
+    MESHES["graded"]["mesh_pole_grading"],
+)
+CANDIDATES = ((14, 2), (18, 2), (20, 3), (24, 3), (20, 4), (28, 4), GRADED)
+"""(divisions, layers) or (divisions, layers, side rows, polar grading): the default, meshes of
+up to twice its cost, mesh level 2, 28 x 4, the graded mesh."""
 CASES = (
     ("adult", 0.2, 0.0),
     ("adult", 0.3, 0.0),
@@ -50,30 +59,52 @@ CASES = (
     ("child", 0.376, 40.0),
 )
 """(headform, drop height m, impact angle deg) of question 2."""
-ALIGNMENT_MESHES = ((14, 2), (20, 4), (28, 4), (40, 4))
+ALIGNMENT_MESHES = ((14, 2), (20, 4), (28, 4), (40, 4), GRADED)
 ALIGNMENT_ANGLES_DEG = (0.0, 2.0, 5.0, 10.0)
 ALIGNMENT_HEIGHT_M = 0.5
 
-Mesh = tuple[int, int]
+Mesh = tuple[int, int] | tuple[int, int, int, float]
 Case = tuple[str, float, float]
+LEVEL_2 = (20, 4)
 
 
-def drop(mesh: Mesh, case: Case) -> tuple[float, float, float]:
-    """(peak g, HIC36, wall time s) of one drop with the default skin on a (divisions, layers)
-    mesh; ``case`` is (headform, drop height m, impact angle deg)."""
+def _graded(mesh: Mesh) -> tuple[int, float]:
+    """(side rows, polar grading) of a mesh; a (divisions, layers) mesh is uniform."""
+    return (mesh[2], mesh[3]) if len(mesh) == 4 else (mesh[0] // 2, 0.0)
+
+
+def drop(mesh: Mesh, case: Case) -> tuple[float, float, float, float]:
+    """(peak g, HIC36, wall time s, time step s) of one drop with the default skin on a mesh;
+    ``case`` is (headform, drop height m, impact angle deg)."""
     name, height_m, angle_deg = case
-    params = preset(name, mesh_divisions=mesh[0], mesh_layers=mesh[1])
+    side_rows, grading = _graded(mesh)
+    params = preset(
+        name,
+        mesh_divisions=mesh[0],
+        mesh_layers=mesh[1],
+        mesh_side_rows=side_rows,
+        mesh_pole_grading=grading,
+    )
     r = simulate_drop(params, DropConditions(drop_height_m=height_m, impact_angle_deg=angle_deg))
-    return r.peak_g, r.hic36, r.wall_s
+    return r.peak_g, r.hic36, r.wall_s, r.dt_s
 
 
-def _drop(job: tuple[Mesh, Case]) -> tuple[float, float, float]:
+def _drop(job: tuple[Mesh, Case]) -> tuple[float, float, float, float]:
     return drop(*job)
 
 
 def elements(mesh: Mesh) -> int:
-    """Hexahedra of a lower-hemisphere cube-sphere skin: 3 n^2 quads per layer."""
-    return 3 * mesh[0] ** 2 * mesh[1]
+    """Hexahedra of a lower-hemisphere cube-sphere skin: n^2 + 4 n (side rows) quads per layer,
+    3 n^2 for the uniform mesh."""
+    return (mesh[0] ** 2 + 4 * mesh[0] * _graded(mesh)[0]) * mesh[1]
+
+
+def mesh_label(row: dict[str, object]) -> str:
+    """``n x layers``, with the side rows and polar grading of a graded mesh."""
+    label = f"{row['divisions']} x {row['layers']}"
+    if row["pole_grading"] or row["side_rows"] != row["divisions"] // 2:
+        label += f" graded ({row['side_rows']} side rows, {row['pole_grading']:g})"
+    return label
 
 
 def _error_pct(value: float, reference: float) -> float:
@@ -115,7 +146,14 @@ def mesh_convergence_study(
         }
 
     def mesh_row(mesh: Mesh) -> dict[str, object]:
-        return {"divisions": mesh[0], "layers": mesh[1], "elements": elements(mesh)}
+        side_rows, grading = _graded(mesh)
+        return {
+            "divisions": mesh[0],
+            "layers": mesh[1],
+            "side_rows": side_rows,
+            "pole_grading": grading,
+            "elements": elements(mesh),
+        }
 
     case_list = list(cases)
     study = {
@@ -142,6 +180,7 @@ def mesh_convergence_study(
                 **mesh_row(m),
                 **errors(m, case_list),
                 "wall_s_median": sorted(results[(m, c)][2] for c in case_list)[len(case_list) // 2],
+                "dt_s": results[(m, case_list[0])][3],
             }
             for m in candidates
         ],
@@ -158,10 +197,17 @@ def mesh_convergence_study(
             ],
         },
     }
-    for row in study["candidates"]:
+    level_2 = [results[(LEVEL_2, c)] for c in case_list] if LEVEL_2 in candidates else None
+    for m, row in zip(candidates, study["candidates"], strict=True):
         row["max_abs_error_pct"] = max(
             abs(e) for e in [*row["peak_error_pct"], *row["hic36_error_pct"]]
         )
+        if level_2 is not None:
+            row["max_abs_error_vs_level_2_pct"] = max(
+                abs(_error_pct(results[(m, c)][k], r[k]))
+                for c, r in zip(case_list, level_2, strict=True)
+                for k in (0, 1)
+            )
     for row in study["alignment"]["meshes"]:
         row["peak_spread_pct"] = 100.0 * (max(row["peak_g"]) / min(row["peak_g"]) - 1.0)
     write_study(out_dir, study, markdown, plot, show_plot)
@@ -197,20 +243,25 @@ def markdown(study: dict[str, object]) -> str:
     labels = [_case_label(c) for c in study["cases"]]
     lines += [
         "",
-        "**2. Meshes against the reference at every height** (wall time: median of the row's "
-        "drops on this machine, loaded):",
+        "**2. Meshes against the reference at every height** (dt: the explicit step; wall time: "
+        "median of the row's drops on this machine, loaded; max abs vs 20 x 4: the largest "
+        "error against mesh level 2 instead):",
         "",
-        "| mesh | elements | " + " | ".join(labels) + " | max abs | wall s |",
-        "|---|---:|" + "---:|" * (len(labels) + 2),
+        "| mesh | elements | "
+        + " | ".join(labels)
+        + " | max abs | max abs vs 20 x 4 | dt us | wall s |",
+        "|---|---:|" + "---:|" * (len(labels) + 4),
     ]
     for row in study["candidates"]:
         cells = " | ".join(
             f"{p:+.1f} / {h:+.1f}"
             for p, h in zip(row["peak_error_pct"], row["hic36_error_pct"], strict=True)
         )
+        versus = row.get("max_abs_error_vs_level_2_pct")
         lines.append(
-            f"| {row['divisions']} x {row['layers']} | {row['elements']} | {cells} "
-            f"| {row['max_abs_error_pct']:.1f} | {row['wall_s_median']:.2f} |"
+            f"| {mesh_label(row)} | {row['elements']} | {cells} "
+            f"| {row['max_abs_error_pct']:.1f} | {'-' if versus is None else f'{versus:.1f}'} "
+            f"| {1e6 * row['dt_s']:.2f} | {row['wall_s_median']:.2f} |"
         )
     al = study["alignment"]
     angles = " | ".join(f"{a:.0f} deg" for a in al["angles_deg"])
@@ -224,9 +275,7 @@ def markdown(study: dict[str, object]) -> str:
     ]
     for row in al["meshes"]:
         cells = " | ".join(f"{p:.1f}" for p in row["peak_g"])
-        lines.append(
-            f"| {row['divisions']} x {row['layers']} | {cells} | {row['peak_spread_pct']:.1f} |"
-        )
+        lines.append(f"| {mesh_label(row)} | {cells} | {row['peak_spread_pct']:.1f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -261,7 +310,7 @@ def plot(study: dict[str, object], path: Path) -> None:
             row["peak_error_pct"],
             marker="o",
             linewidth=2.5 if (row["divisions"], row["layers"]) == (14, 2) else 1.0,
-            label=f"{row['divisions']} x {row['layers']} ({row['elements']} el.)",
+            label=f"{mesh_label(row)} ({row['elements']} el.)",
         )
     right.axhspan(-2.0, 2.0, color="0.9")
     right.axhline(0.0, color="0.5", linewidth=0.8)
