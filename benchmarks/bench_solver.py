@@ -8,7 +8,8 @@ returns the same figures as a dict.
 * drop: ``simulate_drop`` of the adult 376 mm certification drop after JIT, median of N; the
   solver part (``DropResult.wall_s``: set-up and stepping) and the whole call (plus CFC filter
   and HIC). The same drop with the power-law branch of m = 1.6 (``POWER_LAW``; the default's
-  m = 1.69 takes the same path) and on the seed's mesh, interleaved.
+  m = 1.69 takes the same path), on the seed's mesh and on the graded mesh (``MESHES["graded"]``,
+  2772 elements), interleaved.
 * profile: where a default drop's time goes: the set-up (``Simulation()``), the stepping (one
   ``step`` call for all of the drop's steps), the element kernel alone on the drop's own
   states one after another (the sum of each pass's minimum; the rest of the stepping is
@@ -97,19 +98,22 @@ def compile_times() -> dict[str, float]:
 
 
 def drop_times(repeats: int) -> dict[str, float]:
-    """The default-mesh drop interleaved with the same drop with the power-law branch and with
-    the seed-mesh drop (the yardstick: the machine's speed varies by 1.5x within an hour, so
-    only runs made side by side compare)."""
+    """The default-mesh drop interleaved with the same drop with the power-law branch, with the
+    seed-mesh drop (the yardstick: the machine's speed varies by 1.5x within an hour, so only
+    runs made side by side compare) and with the graded-mesh drop."""
     params = preset("adult")
     power_law_params = preset("adult", **POWER_LAW)
     seed_params = preset("adult", mesh="seed")
+    graded_params = preset("adult", mesh="graded")
     conditions = DropConditions(drop_height_m=0.376)
-    for p in (params, power_law_params, seed_params):
+    for p in (params, power_law_params, seed_params, graded_params):
         simulate_drop(p, conditions)  # JIT / cache load
-    solver, total, power_law_solver, seed_solver = [], [], [], []
-    result = power_law = None
+    solver, total, power_law_solver, seed_solver, graded_solver = [], [], [], [], []
+    result = power_law = graded = None
     for _ in range(repeats):
         seed_solver.append(simulate_drop(seed_params, conditions).wall_s)
+        graded = simulate_drop(graded_params, conditions)
+        graded_solver.append(graded.wall_s)
         start = time.perf_counter()
         result = simulate_drop(params, conditions)
         total.append(time.perf_counter() - start)
@@ -124,6 +128,11 @@ def drop_times(repeats: int) -> dict[str, float]:
         "power_law_drop_solver_s": statistics.median(power_law_solver),
         "seed_mesh_drop_solver_s": seed,
         "drop_over_seed": statistics.median(solver) / seed,
+        "graded_mesh_drop_solver_s": statistics.median(graded_solver),
+        "graded_over_default": statistics.median(graded_solver) / statistics.median(solver),
+        "graded_n_elements": graded.n_elements,
+        "graded_dt_s": graded.dt_s,
+        "dt_s": result.dt_s,
         "power_law_drop_over_seed": statistics.median(power_law_solver) / seed,
         "drop_steps": n_steps,
         "step_us": statistics.median(solver) / n_steps * 1e6,
@@ -378,6 +387,10 @@ def main() -> None:
         ("  power-law branch m = 1.6, interleaved", figures["power_law_drop_solver_s"] * 1e3, "ms"),
         ("  the seed's mesh, interleaved", figures["seed_mesh_drop_solver_s"] * 1e3, "ms"),
         ("  ratio default / seed", figures["drop_over_seed"], "x"),
+        ("  the graded mesh, interleaved", figures["graded_mesh_drop_solver_s"] * 1e3, "ms"),
+        ("  ratio graded / default", figures["graded_over_default"], "x"),
+        ("  time step, default mesh", figures["dt_s"] * 1e6, "us"),
+        ("  time step, graded mesh", figures["graded_dt_s"] * 1e6, "us"),
         ("  ratio power law / seed", figures["power_law_drop_over_seed"], "x"),
         ("adult 376 mm drop, with CFC + HIC", figures["drop_total_s"] * 1e3, "ms"),
         ("steps per drop", figures["drop_steps"], ""),
