@@ -101,8 +101,9 @@ def test_volume_matches_the_shell_less_the_chord_deficit(mesh) -> None:
 def test_grading_is_monotone_along_a_meridian(mesh) -> None:
     """Along the pole face's central line and on across the side face to the rim (y = 0,
     x >= 0), the node spacing grows monotonically from the pole to the rim; it is finer than
-    the uniform mesh's pi / (2 n) on the pole face (the polar map's slope is below 1 out to
-    52 deg) and the rim row is the coarsest."""
+    the uniform mesh's pi / (2 n) on the pole face (the polar map's slope is below 1 for
+    uniform-mesh angles below 52 deg, beyond the face's edge at 45) and the rim row is the
+    coarsest."""
     outer = mesh.nodes_m[mesh.outer_nodes]
     line = outer[(np.abs(outer[:, 1]) < 1e-12) & (outer[:, 0] > -1e-12)]
     steps = np.diff(np.sort(polar_deg(line)))

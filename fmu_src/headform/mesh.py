@@ -10,11 +10,11 @@ and through the thickness apart. Node layer 0 is the inner surface (bonded to th
 last layer the outer (contact) surface.
 
 Graded meshes keep the topology of the cube-sphere: ``side_rows`` gives the side faces fewer node
-rows, their spacing growing geometrically from the pole face's step towards the rim, where no
-drop at the GTR 9 angles (up to 40 deg off the pole, the child's) makes contact, and
-``pole_grading`` then moves every node along its meridian (:func:`polar_grading`): finer
-spacing in a cap of about 50 deg around the pole (the vertical drops' patch, smallest at low
-drops, and the angled ones'), coarser towards the rim.
+rows, their spacing growing geometrically from the pole face's step towards the rim, and
+``pole_grading`` then moves every node along its meridian towards the pole
+(:func:`polar_grading`): at a = 0.25 finer than the uniform mesh within 43 deg of the pole (the
+vertical drops' patches reach 14 deg at 200 mm, 20 deg at 950 mm, the adult's at 25 deg 41 deg),
+coarser towards the rim (the child's patch at 40 deg reaches 55 deg).
 """
 
 from __future__ import annotations
@@ -59,9 +59,8 @@ def polar_grading(theta: np.ndarray, grading: float) -> np.ndarray:
     """The graded mesh's polar angle (rad from the pole, 0..pi/2) of a node at ``theta`` on the
     uniform mesh: f(theta) = theta (1 - a + a s^2), s = theta / (pi/2), a = ``grading`` in
     [0, 0.5]. f keeps the pole and the rim, and its slope 1 - a + 3 a s^2 (monotone, > 0) is
-    1 - a at the pole, below 1 out to theta = 52 deg (the GTR 9 angles' contact patches, the
-    child's at 40 deg with its ~13 deg half-width included, are finer than on the uniform mesh)
-    and 1 + 2 a at the rim."""
+    1 - a at the pole, below 1 for theta < 52 deg (f < 43 deg at a = 0.25) and 1 + 2 a at the
+    rim."""
     s = theta / (2.0 * QUARTER_PI)
     return theta * (1.0 - grading + grading * s * s)
 

@@ -154,7 +154,8 @@ class HeadformParams:
     spacing). See MESHES["graded"]."""
     mesh_pole_grading: float = 0.0
     """Grading a of the nodes' polar angles: spacing (1 - a) x the uniform mesh's at the pole,
-    finer out to 52 deg, (1 + 2 a) x at the rim (headform.mesh.polar_grading); 0 = uniform."""
+    finer within 43 deg of the pole at a = 0.25, (1 + 2 a) x at the rim
+    (headform.mesh.polar_grading); 0 = uniform."""
     hourglass_coefficient: float = 0.015
     contact_stiffness_factor: float = 0.0
     """0 = the kinematic rigid wall (the default, nothing to tune); > 0 = a penalty contact of
