@@ -9,7 +9,7 @@ returns the same figures as a dict.
   solver part (``DropResult.wall_s``: set-up and stepping) and the whole call (plus CFC filter
   and HIC). The same drop with the power-law branch of m = 1.6 (``POWER_LAW``; the default's
   m = 1.69 takes the same path), on the seed's mesh and on the graded mesh (``MESHES["graded"]``,
-  2772 elements), interleaved.
+  3828 elements), interleaved.
 * profile: where a default drop's time goes: the set-up (``Simulation()``), the stepping (one
   ``step`` call for all of the drop's steps), the element kernel alone on the drop's own
   states one after another (the sum of each pass's minimum; the rest of the stepping is

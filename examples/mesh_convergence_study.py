@@ -14,7 +14,7 @@ Three questions, each a table of the study:
 2. **How far is each mesh from it?** The default (14 x 2) and candidate meshes at every height
    from 200 to 950 mm, at the GTR 9 angles and for the child, peak and HIC36 error against the
    reference, with each mesh's time step and wall time; the graded mesh (``MESHES["graded"]``:
-   22 divisions, 5 side rows, polar grading 0.25, 3 layers) among them, and the largest error
+   22 divisions, 9 side rows, polar grading 0.22, 3 layers) among them, and the largest error
    of each against 20 x 4 (mesh level 2, the issue's yardstick).
 3. **How much does the result depend on where the nodes fall?** The 500 mm drop at impact
    angles of 0, 2, 5 and 10 degrees (a tilt moves the contact patch over the nodes; the physics

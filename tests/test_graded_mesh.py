@@ -1,9 +1,10 @@
 """The graded skin mesh (MESHES["graded"]: headform.mesh side_rows and pole_grading).
 
-22 divisions, 3 layers, 5 side rows, polar grading 0.25: 22^2 + 4 x 22 x 5 = 924 quads per
-surface, 2772 hexahedra. Chosen by running the drops of examples/mesh_convergence_study.py
-(its 10 cases and the 500 mm drop tilted by 2, 5 and 10 deg) against the study's 40 x 4
-reference; docs/mesh_convergence/ has the table.
+22 divisions, 3 layers, 9 side rows, polar grading 0.22: 22^2 + 4 x 22 x 9 = 1276 quads per
+surface, 3828 hexahedra. Chosen by running the drops of examples/mesh_convergence_study.py
+(its 10 cases and the 500 mm drop tilted by 2, 5 and 10 deg) and eleven more (other heights,
+the child at 35-45 deg and 300-500 mm) against 40 x 4; docs/mesh_convergence/graded.md has
+the tables.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def polar_deg(points: np.ndarray) -> np.ndarray:
 def test_counts_and_the_rim(mesh) -> None:
     quads = N * N + 4 * N * ROWS
     assert mesh.quads.shape == (quads, 4)
-    assert mesh.n_elements == quads * LAYERS == 2772
+    assert mesh.n_elements == quads * LAYERS == 3828
     assert len(boundary_edges(mesh.quads)) == 4 * N  # the rim keeps the uniform mesh's edges
     unit = mesh.nodes_m[: mesh.n_surface_nodes] / INNER_R
     rim = np.array(boundary_edges(mesh.quads)).ravel()
@@ -56,10 +57,10 @@ def test_nodes_lie_on_the_layer_spheres_of_the_lower_hemisphere(mesh) -> None:
 
 
 def test_elements_are_positive_and_stated_quality(mesh) -> None:
-    """Measured: corner-Jacobian ratio min/max >= 0.765 everywhere (the default mesh: 0.716);
-    edge aspect ratio 1.46 within 30 deg of the pole, 3.11 within 55 deg (every contact patch
-    of the GTR 9 angles), 6.7 in the last side row at the rim (31 mm along the meridian, 4.7
-    mm across it, never in contact)."""
+    """Measured: corner-Jacobian ratio min/max >= 0.794 everywhere (the default mesh: 0.716);
+    edge aspect ratio 1.42 within 30 deg of the pole, 1.72 within 55 deg (every contact patch
+    of the GTR 9 angles), 2.59 in the last side row at the rim (12 mm along the meridian,
+    never in contact)."""
     p = mesh.nodes_m[mesh.outer_nodes][mesh.quads]
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
     assert (np.einsum("ij,ij->i", normal, p.mean(axis=1)) > 0.0).all()
@@ -70,10 +71,10 @@ def test_elements_are_positive_and_stated_quality(mesh) -> None:
     edges = np.stack([np.linalg.norm(x[:, a] - x[:, b], axis=1) for a, b in HEX_EDGES], axis=1)
     aspect = edges.max(axis=1) / edges.min(axis=1)
     theta = polar_deg(x.mean(axis=1))
-    assert ratio.min() > 0.75
+    assert ratio.min() > 0.78
     assert aspect[theta < 30.0].max() < 1.5
-    assert aspect[theta < 55.0].max() < 3.2
-    assert aspect.max() < 7.0
+    assert aspect[theta < 55.0].max() < 1.8
+    assert aspect.max() < 2.7
 
 
 def test_volume_matches_the_shell_less_the_chord_deficit(mesh) -> None:
@@ -82,10 +83,10 @@ def test_volume_matches_the_shell_less_the_chord_deficit(mesh) -> None:
     R theta^2 / 12), so the outer surface cuts A_o R_o <..> / 12 off the hemispherical shell
     and the inner one adds A_i R_i <..> / 12: net, the mesh lacks <theta_1^2 + theta_2^2> / 4
     of the shell's volume (<> the area-weighted mean over the quads, the same at every radius
-    since the layers are radial copies). The next order is relative theta^2 / 12, 1.2 % at the
-    largest rim face (0.38 rad) and less elsewhere: 3 % leaves room for the faces' skew. The
-    default mesh obeys the same estimate (0.550 % against 0.550 %); the graded mesh lacks
-    1.466 %, the estimate 1.458 %."""
+    since the layers are radial copies). The next order is relative theta^2 / 12: 0.2 % at
+    the largest faces here (0.15 rad, the graded rim's and the seed's 12 mm ones); 3 % leaves
+    room for the faces' skew. The default mesh obeys the estimate to 0.1 % (0.550 % against
+    0.550 %), the graded mesh too (0.330 % against 0.330 %)."""
     exact = 2.0 / 3.0 * math.pi * (OUTER_R**3 - INNER_R**3)
     for m in (mesh, build_skin_mesh(INNER_R, OUTER_R, 1, 14)):
         _, vol0, _ = reference_quantities(m.nodes_m, m.hexes)
@@ -161,14 +162,16 @@ def test_bad_builder_arguments(side_rows: int, grading: float) -> None:
 
 REFERENCE_40X4 = {
     ("adult", 0.376, 0.0): (249.55675452650962, 852.7700861289292),
-    ("child", 0.376, 40.0): (272.8585071359526, 977.4607155268427),
+    ("child", 0.376, 45.0): (272.18819418080244, 974.5308286129334),
 }
-"""Peak g and HIC36 on the 40 x 4 mesh (19,200 hexes, default skin of model version 3), from
-docs/mesh_convergence/study.json as examples/mesh_convergence_study.py computed them
-(simulate_drop(preset(name, mesh_divisions=40, mesh_layers=4), ...), about 15 s a drop, too
-slow for a test). The graded mesh gave +0.3 % / +0.7 % at the certification drop and
-+0.3 % / -1.7 % at the child's 40 deg, the study's tightest case for it; the default mesh
--0.8 % / +0.2 % and +0.3 % / -3.2 %."""
+"""Peak g and HIC36 on the 40 x 4 mesh (19,200 hexes, default skin of model version 3):
+simulate_drop(preset(name, mesh_divisions=40, mesh_layers=4), DropConditions(drop_height_m=h,
+impact_angle_deg=a)), about 15 s a drop, too slow for a test; the 376 mm value is
+docs/mesh_convergence/study.json's (examples/mesh_convergence_study.py), the child's at 45 deg
+from the same call (its patch reaches 60 deg off the pole, into the side rows: the check that
+fails when they are too coarse). The graded mesh gives -0.6 % / -0.3 % and -1.4 % / -1.4 %;
+with 5 side rows instead of 9 it gave -4.4 % / -6.2 % at 45 deg; the default mesh -0.8 % /
++0.2 % at 376 mm."""
 
 
 @pytest.mark.parametrize(("case", "reference"), list(REFERENCE_40X4.items()))
@@ -180,6 +183,6 @@ def test_graded_mesh_is_within_2_percent_of_40x4(
         preset(name, mesh="graded"),
         DropConditions(drop_height_m=height_m, impact_angle_deg=angle_deg),
     )
-    assert r.n_elements == 2772
+    assert r.n_elements == 3828
     assert r.peak_g == pytest.approx(reference[0], rel=0.02)
     assert r.hic36 == pytest.approx(reference[1], rel=0.02)

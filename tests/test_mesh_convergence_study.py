@@ -33,7 +33,7 @@ def test_the_study_writes_its_tables_and_figure(study: tuple[dict, Path]) -> Non
     table = (out / "study.md").read_text()
     assert "Reference: 28 x 4 (9408 elements)" in table
     assert "| 14 x 2 | 1176 |" in table and "| 20 | 4800 |" in table
-    assert "| 22 x 3 graded (5 side rows, 0.25) | 2772 |" in table
+    assert "| 22 x 3 graded (9 side rows, 0.22) | 3828 |" in table
     assert (out / "errors.png").stat().st_size > 10_000
 
 
@@ -47,6 +47,6 @@ def test_mesh_level_2_is_not_converged_at_500_mm(study: tuple[dict, Path]) -> No
     assert tilted["peak_spread_pct"] > 3.0
     default, graded = result["candidates"]
     assert abs(default["peak_error_pct"][0]) < 3.5
-    # the graded mesh: +0.8 % peak, +0.7 % HIC36 against 40 x 4 (28 x 4: -0.0 %, -0.1 %)
+    # the graded mesh: +0.2 % peak, +0.8 % HIC36 against 40 x 4 (28 x 4: -0.0 %, -0.1 %)
     assert max(abs(graded["peak_error_pct"][0]), abs(graded["hic36_error_pct"][0])) < 2.0
     assert graded["dt_s"] > default["dt_s"] / 2.0

@@ -12,7 +12,7 @@ last layer the outer (contact) surface.
 Graded meshes keep the topology of the cube-sphere: ``side_rows`` gives the side faces fewer node
 rows, their spacing growing geometrically from the pole face's step towards the rim, and
 ``pole_grading`` then moves every node along its meridian towards the pole
-(:func:`polar_grading`): at a = 0.25 finer than the uniform mesh within 43 deg of the pole (the
+(:func:`polar_grading`): at a = 0.22 finer than the uniform mesh within 44 deg of the pole (the
 vertical drops' patches reach 14 deg at 200 mm, 20 deg at 950 mm, the adult's at 25 deg 41 deg),
 coarser towards the rim (the child's patch at 40 deg reaches 55 deg).
 """
@@ -59,7 +59,7 @@ def polar_grading(theta: np.ndarray, grading: float) -> np.ndarray:
     """The graded mesh's polar angle (rad from the pole, 0..pi/2) of a node at ``theta`` on the
     uniform mesh: f(theta) = theta (1 - a + a s^2), s = theta / (pi/2), a = ``grading`` in
     [0, 0.5]. f keeps the pole and the rim, and its slope 1 - a + 3 a s^2 (monotone, > 0) is
-    1 - a at the pole, below 1 for theta < 52 deg (f < 43 deg at a = 0.25) and 1 + 2 a at the
+    1 - a at the pole, below 1 for theta < 52 deg (f < 44 deg at a = 0.22) and 1 + 2 a at the
     rim."""
     s = theta / (2.0 * QUARTER_PI)
     return theta * (1.0 - grading + grading * s * s)

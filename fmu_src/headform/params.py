@@ -154,7 +154,7 @@ class HeadformParams:
     spacing). See MESHES["graded"]."""
     mesh_pole_grading: float = 0.0
     """Grading a of the nodes' polar angles: spacing (1 - a) x the uniform mesh's at the pole,
-    finer within 43 deg of the pole at a = 0.25, (1 + 2 a) x at the rim
+    finer within 44 deg of the pole at a = 0.22, (1 + 2 a) x at the rim
     (headform.mesh.polar_grading); 0 = uniform."""
     hourglass_coefficient: float = 0.015
     contact_stiffness_factor: float = 0.0
@@ -325,8 +325,8 @@ MESHES: dict[str, dict[str, int | float]] = {
         "mesh_level": 1,
         "mesh_divisions": 22,
         "mesh_layers": 3,
-        "mesh_side_rows": 5,
-        "mesh_pole_grading": 0.25,
+        "mesh_side_rows": 9,
+        "mesh_pole_grading": 0.22,
     },
 }
 """Named skin meshes: the default (14 x 2, 1176 elements), the seed paper's 600 elements (10
@@ -334,11 +334,11 @@ divisions x 2 layers, 12 mm faces: for reproducing the paper; its contact is res
 three rings of nodes), mesh level 2 (20 x 4, 4800 elements: the older studies' reference, itself
 up to 4.7 % from a converged mesh at 500 mm) and the converged mesh (28 x 4, 9408 elements: within
 2.1 % of 40 x 4 at every drop of ``examples/mesh_convergence_study.py``, about 15 times the
-default's cost). The graded mesh (2772 elements: 22 divisions, five side rows growing to the
-rim, three layers, polar angles graded 0.25: 3.1 deg steps at the pole, 5.1 deg at the rim
-on the pole face's axes) is within 2 % of 40 x 4 in peak and HIC36 at every drop of the study
-and its tilts, with 0.29 times the converged mesh's elements and twice its step (the study
-has the cost)."""
+default's cost). The graded mesh (3828 elements: 22 divisions, nine side rows growing to the
+rim, three layers, polar angles graded 0.22: 3.2 deg steps at the pole) is within 1.4 % of
+40 x 4 in peak and HIC36 at every drop of the study and its tilts and within 1.8 % at eleven
+more (docs/mesh_convergence/graded.md), with 0.41 times the converged mesh's elements and 1.1
+times its step, about 6 times the default's cost."""
 
 
 def preset(name: str, mesh: str = "default", **overrides: object) -> HeadformParams:
