@@ -392,6 +392,15 @@ VARIABLES: tuple[Variable, ...] = (
         "1 when peak_g, hic15 and hic36 are final (1 ms after the last contact), else 0; "
         "a new contact sets it back to 0",
     ),
+    _int_p(
+        "mesh_side_rows",
+        "Node rows of each side face of the skin mesh, graded toward the rim; 0 = the "
+        "uniform cube-sphere's mesh_divisions / 2 (the 'graded' mesh: 9)",
+        _HF.mesh_side_rows,
+    ),
+    _p("mesh_pole_grading", "1", _HF.mesh_pole_grading,
+       "Polar grading of the skin mesh's nodes along their meridians: spacing x (1 - g) at "
+       "the pole, finer near the impact point; 0 = uniform (the 'graded' mesh: 0.22)"),
 )
 """Every variable, in value-reference order."""
 
