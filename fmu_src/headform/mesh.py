@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 QUARTER_PI = 0.25 * np.pi
 
@@ -77,7 +76,10 @@ def side_row_angles(n: int, rows: int) -> np.ndarray:
         return uniform
     step = 2.0 * QUARTER_PI / n
     powers = np.arange(rows)
-    ratio = brentq(lambda q: step * np.sum(q**powers) - QUARTER_PI, 1.0, QUARTER_PI / step)
+    # the ratio q > 1 with step (1 + q + ... + q^(rows-1)) = pi/4: the polynomial's one real
+    # root above 1 (numpy, so that the solver needs no scipy)
+    roots = np.roots(np.r_[np.ones(rows - 1), 1.0 - QUARTER_PI / step])
+    ratio = float(max(r.real for r in roots if abs(r.imag) < 1e-9 and r.real > 0.0))
     steps = step * ratio**powers
     return -QUARTER_PI + np.concatenate([[0.0], np.cumsum(steps * (QUARTER_PI / steps.sum()))])
 
