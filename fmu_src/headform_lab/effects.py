@@ -391,7 +391,9 @@ class Effect:
     test) is the set-up such an effect is restricted to (:func:`effect` of ``NAME@SETUP``).
     ``recalibrates_base``: the effect changes only base-model constants that the loop's
     recalibration candidate (:data:`RECALIBRATION`) refits, so it is not asked to beat that
-    recalibration. ``components``: the effects of a joint effect (:data:`JOINT_EFFECTS`).
+    recalibration. ``base_form``: the effect replaces the base model's form (a skin law,
+    :data:`LAW_EFFECTS`), which a reference series fixes: with one it is fitted and reported
+    but not claimed. ``components``: the effects of a joint effect (:data:`JOINT_EFFECTS`).
     """
 
     name: str
@@ -409,6 +411,7 @@ class Effect:
     setup_effect: bool = False
     setup: str | None = None
     recalibrates_base: bool = False
+    base_form: bool = False
     components: tuple[Effect, ...] = field(default=(), repr=False, compare=False)
     declared_choice: Callable[[TestConditions], str] | None = field(
         default=None, repr=False, compare=False
@@ -885,6 +888,7 @@ def _law_effect(name: str) -> Effect:
         bounds_u=bounds,
         design=_joint_design([_quadratic_design(1)] * len(parameters)),
         has_null=False,
+        base_form=True,
         solver_parameters=tuple(
             sorted({"skin_relaxation_modulus_pa", "skin_relaxation_time_s", "skin_flow_exponent",
                     *law.to_params({c.name: c.start for c in law.constants})})
@@ -987,6 +991,7 @@ def _joint(a: Effect, b: Effect) -> Effect:
         design=design,
         solver_parameters=a.solver_parameters + b.solver_parameters,
         setup_effect=a.setup_effect or b.setup_effect,
+        base_form=a.base_form or b.base_form,
         components=components,
         model_apply=model_apply,
     )

@@ -97,6 +97,14 @@ class Selection:
             margin < -self.claim_threshold
         )  # fmt: skip
 
+    @staticmethod
+    def may_claim(problem: Problem, c: Candidate) -> bool:
+        """False for an effect on the base model's form (a skin law) when the tests are paired
+        with a reference series, which fixes that form: fitted and reported, never claimed
+        nor a rival."""
+        paired = any(case.anchor is not None for case in problem.cases)
+        return not (paired and effect(c.name).base_form)
+
     def dbic_vs_components(self, c: Candidate) -> float | None:
         """dBIC of a pair minus the better dBIC of its two effects alone (None if either was
         not fitted)."""
@@ -105,6 +113,12 @@ class Selection:
         if len(singles) != len(names):
             return None
         return self.dbic(c) - min(self.dbic(s) for s in singles)
+
+
+BASE_FORM_NOTE = (
+    "a skin law in place of the base model's: not claimed with a reference series, whose "
+    "calibration fixes the base model's law (the data and the reference are one headform)"
+)
 
 
 def select(
@@ -142,11 +156,14 @@ def select(
                                  config)  # fmt: skip
 
     by_score = sorted(candidates.values(), key=dbic)
+    for c in [*candidates.values(), *others.values()]:
+        if not sel.may_claim(problem, c):
+            c.note = f"{c.note}; {BASE_FORM_NOTE}" if c.note else BASE_FORM_NOTE
     sel.claimable = sorted(
         (c for c in by_score
          if c.verified and dbic(c) < -config.claim_threshold
          and dloo(c) is not None and dloo(c) < -config.claim_threshold
-         and sel.beats_recalibration(c)),
+         and sel.beats_recalibration(c) and sel.may_claim(problem, c)),
         key=lambda c: (bool(at_bound(c)), sel.score(c)),
     )  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
@@ -156,6 +173,7 @@ def select(
             c for c in sel.ranked
             if c is not best and dbic(c) < -config.claim_threshold
             and sel.score(c) - sel.score(best) < config.ambiguity_margin
+            and sel.may_claim(problem, c)
         ]  # fmt: skip
         if rivals:
             sel.decision, sel.ambiguous_with = "ambiguous", [best.name] + [c.name for c in rivals]
@@ -189,7 +207,8 @@ def _select_pair(
         if (cand.verified and dbic(cand) < -thr and sel.dloo(cand) is not None
                 and sel.dloo(cand) < -thr and not sel.at_bound(cand)
                 and not effect(cand.name).within_tolerance(cand.fit.u)
-                and sel.beats_recalibration(cand) and versus is not None and versus < -thr
+                and sel.beats_recalibration(cand) and sel.may_claim(problem, cand)
+                and versus is not None and versus < -thr
                 and dbic(cand) - best_single < -thr):  # fmt: skip
             sel.decision, sel.chosen, sel.ambiguous_with = "effect", cand, []
             return
