@@ -47,7 +47,8 @@ bench: $(STAMP)
 	if [ $$found -eq 0 ]; then echo "make bench: no benchmarks/*.py found" >&2; exit 1; fi
 
 plots: $(STAMP)
-	rm -rf $(PLOT_DIR) && mkdir -p $(PLOT_DIR) docs/sweep docs/montecarlo docs/loop_table5
+	rm -rf $(PLOT_DIR) && mkdir -p $(PLOT_DIR) docs/sweep docs/montecarlo docs/loop_table5 \
+		docs/loop_table5_seed_law
 	$(BIN)/headform validate --plot docs/pulse_376mm.png
 	$(BIN)/headform sweep --matrix seed --out $(PLOT_DIR)/sweep --no-progress
 	cp $(PLOT_DIR)/sweep/sensitivity.csv $(PLOT_DIR)/sweep/sensitivity_tables.md \
@@ -60,6 +61,10 @@ plots: $(STAMP)
 	$(BIN)/headform loop examples/data/seed_table5 --out $(PLOT_DIR)/loop_table5
 	cp $(PLOT_DIR)/loop_table5/report.md $(PLOT_DIR)/loop_table5/report.json \
 		$(PLOT_DIR)/loop_table5/*.png docs/loop_table5/
+	$(BIN)/headform loop examples/data/seed_table5 --base-law mooney_rivlin_prony \
+		--out $(PLOT_DIR)/loop_table5_seed_law
+	cp $(PLOT_DIR)/loop_table5_seed_law/report.md $(PLOT_DIR)/loop_table5_seed_law/report.json \
+		$(PLOT_DIR)/loop_table5_seed_law/*.png docs/loop_table5_seed_law/
 	$(BIN)/python examples/identification_study.py docs/identification
 	$(BIN)/python examples/model_form_spread.py docs/model_form_spread
 	$(BIN)/python examples/flow_exponent_study.py docs/flow_exponent

@@ -239,6 +239,9 @@ def markdown(result: LoopResult) -> str:
     lines = ["# Measured-data loop report", ""]
     data = r["data"]
     lines.append(f"Data: {data['kind']}, {data['n_tests']} tests.")
+    cfg = r["config"]
+    base = ", ".join(f"{k} = {v:.4g}" for k, v in cfg["base_params"].items()) or "the preset's"
+    lines += ["", f"Base model: skin law `{cfg['base_law']}`, constants {base}."]
     if data["kind"] == "scalar":
         lines += ["", "Sources:", ""] + [f"- {s}" for s in data["sources"]]
     pairing = r.get("pairing")
