@@ -5,11 +5,13 @@ and the reference series come from the independent generator (``headform_lab.ind
 rigid sphere on a Hunt-Crossley contact, not the FE solver), the issue's series (adult 376 /
 500 / 880 / 950 mm, child 376 mm, 20 kHz, three axes). The loop predicts each test from its
 paired reference record plus the model's change (``headform_lab.loop.pairing``) and runs with
-its full effect library (``LoopConfig()``: every effect, the declared pairs, the set-up
-variants) on the default 14 x 2 mesh, the mesh its fits use: a loop simulation is one drop per
-candidate and design point, and the converged mesh would cost about 15 times as much. Printed:
-the reference calibration's and the loop's wall time, the simulations each ran, and the load
-average (the machine is shared).
+its full effect library (``LoopConfig()``: every effect and skin law, the declared pairs, the
+set-up variants) on the default 14 x 2 mesh, the mesh its fits use: a loop simulation is one
+drop per candidate and design point, and the converged mesh would cost about 15 times as much
+(the graded mesh, within 2 % of the converged one, about 6 times). Printed:
+the reference calibration's and the loop's wall time, the simulations each ran, the number of
+simulation processes (``--workers``, default one per processor) and the load average (the
+machine is shared).
 Numba's compilation is excluded: one drop runs first.
 """
 
@@ -34,12 +36,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--effect", default="sensor_gain_error", help="hidden effect, or 'none'")
     parser.add_argument("--pre-trigger-s", type=float, default=0.001)
+    parser.add_argument("--workers", type=int, default=None,
+                        help="simulation processes (default: one per processor)")  # fmt: skip
     args = parser.parse_args()
     hidden = None if args.effect == "none" else args.effect
     simulate_drop(preset("adult"), DropConditions())
     reference = independent_dataset(None, seed=11, pre_trigger_s=args.pre_trigger_s)
     data = independent_dataset(hidden, seed=3, pre_trigger_s=args.pre_trigger_s)
-    config = LoopConfig()
+    config = LoopConfig(workers=args.workers)
 
     start, n0 = time.perf_counter(), simulation_count()
     values, _ = calibrate_base(reference, config)
@@ -58,6 +62,7 @@ def main() -> None:
                 "loop_s": round(loop_s, 1),
                 "loop_simulations": simulation_count() - n1,
                 "total_s": round(calibration_s + loop_s, 1),
+                "workers": config.n_workers,
                 "load_average_1min": os.getloadavg()[0],
             },
             indent=1,
