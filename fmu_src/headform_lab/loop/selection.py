@@ -125,8 +125,9 @@ def select(
     problem: Problem, null: Candidate, fits: CandidateFits, config: LoopConfig,
     extra: CandidateFits | None = None,
 ) -> Selection:  # fmt: skip
-    """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones and
-    every rival within the ambiguity margin of the best) and decide. ``extra`` holds the
+    """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones that
+    may be claimed, :meth:`Selection.may_claim`, and every rival within the ambiguity margin of
+    the best) and decide. ``extra`` holds the
     recalibration candidate (:data:`~headform_lab.effects.RECALIBRATION`, by its name) and the
     pairs. The overdispersion c is the smallest chi2 / (n_eff - k) over every candidate (what
     no candidate explains), with k at least the largest k of the single effects (for those,
@@ -146,9 +147,10 @@ def select(
     dbic, dloo, at_bound = sel.dbic, sel.dloo, sel.at_bound
 
     significant = sorted(
-        (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold),
+        (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold
+         and sel.may_claim(problem, c)),
         key=dbic,
-    )
+    )  # fmt: skip
     for rank, cand in enumerate(significant):
         within = rank and dbic(cand) - dbic(significant[0]) < config.ambiguity_margin
         if rank < config.loo_top or within:
@@ -197,7 +199,7 @@ def _select_pair(
     thr = config.claim_threshold
     dbic = sel.dbic
     sel.joint = sorted(pairs.values(), key=dbic)
-    for cand in sel.joint[: config.loo_top]:
+    for cand in [c for c in sel.joint if sel.may_claim(problem, c)][: config.loo_top]:
         if cand.verified and dbic(cand) < -thr:
             cand.loo_chi2 = _loo(problem, cand, effect(cand.name), extra.predicts[cand.name],
                                  config)  # fmt: skip
