@@ -832,12 +832,10 @@ EFFECTS: dict[str, Effect] = {
 EFFECT_NAMES: tuple[str, ...] = tuple(EFFECTS)
 """The effects a test series may carry (the hidden effects of the synthetic generators)."""
 
-SKIN_LAW_FREE: dict[str, tuple[EffectParameter, ...]] = {
-    "skin_flow_exponent": (EffectParameter("skin_flow_exponent", 2.0, 1.0),),
-    "shear_scale": (EffectParameter("shear_scale", 1.0, math.log(3.0), log=True),),
-    "instantaneous_poisson_ratio": (
-        EffectParameter("instantaneous_poisson_ratio", 0.33, 0.12),
-    ),
+SKIN_LAW_FREE: dict[str, EffectParameter] = {
+    "skin_flow_exponent": EffectParameter("skin_flow_exponent", 2.0, 1.0),
+    "shear_scale": EffectParameter("shear_scale", 1.0, math.log(3.0), log=True),
+    "instantaneous_poisson_ratio": EffectParameter("instantaneous_poisson_ratio", 0.33, 0.12),
 }
 """The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
@@ -872,9 +870,7 @@ def _law_effect(name: str) -> Effect:
     law = LAWS[name]
     visco = EFFECTS["skin_viscoelasticity"].parameters
     branch = tuple(replace(q, scale=math.log(4.0), tolerance=0.0) for q in visco)
-    extra = tuple(
-        q for c in law.constants if c.name in SKIN_LAW_FREE for q in SKIN_LAW_FREE[c.name]
-    )
+    extra = tuple(SKIN_LAW_FREE[c.name] for c in law.constants if c.name in SKIN_LAW_FREE)
     parameters = extra + branch
     bounds = tuple(SKIN_LAW_BOUNDS_U.get(q.name, (-1.0, 1.0)) for q in parameters)
     return Effect(
