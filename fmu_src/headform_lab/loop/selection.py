@@ -241,7 +241,7 @@ def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
             u = best[1]
         else:
             fit = lsq_fit(problem, predict, fx.n_parameters, fx.bounds_u, cand.fit.u, others,
-                          cand.fit.shifts_s[others], config, settings_function(fx))  # fmt: skip
+                          cand.fit.shifts_s[others], config, settings_of)  # fmt: skip
             u = fit.u
         pred = fit_shifts(problem, fixed_at(predict, u), cand.fit.shifts_s[[i]], config, [i],
                           settings_of(u))  # fmt: skip
