@@ -128,7 +128,8 @@ def markdown(study: dict[str, object]) -> str:
              "predicted as its paired reference record plus the model's change. Errors: mean "
              "over the five tests of |peak error| (%) and NRMSE of the resultant, before (the "
              "reference-anchored base) and after (the named effect, or the base); NRMSE 3 axes: "
-             "of the three channels' vector difference.", ""]  # fmt: skip
+             "of the three channels' vector difference; velocity change: of the integral of the "
+             "acceleration over the pulse (the momentum check).", ""]  # fmt: skip
     for series in study["series"]:
         c = summary(series)
         lines += [
@@ -139,12 +140,13 @@ def markdown(study: dict[str, object]) -> str:
             f"sets: {c['failed']}. Reference calibration {series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
             "| hidden effect | named | claimed | peak % before -> after | NRMSE before -> after "
-            "| NRMSE 3 axes before -> after | fitted | loop s |",
-            "|---|---|---|---|---|---|---|---|",
+            "| NRMSE 3 axes before -> after | velocity change % before -> after | fitted "
+            "| loop s |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]  # fmt: skip
         for s in series["sets"]:
             if "error" in s:
-                lines.append(f"| {s['hidden']} | failed: {s['error']} | | | | | | |")
+                lines.append(f"| {s['hidden']} | failed: {s['error']} | | | | | | | |")
                 continue
             b, a = s["error_before"], s["error_after"]
             fitted = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
@@ -155,10 +157,16 @@ def markdown(study: dict[str, object]) -> str:
                 f"| {s['hidden'] or 'none (control)'} | {s['named'] or 'none'}{mark} | "
                 f"{', '.join(s['claimed']) or '-'} | {b['peak_pct']:.2f} -> {a['peak_pct']:.2f} | "
                 f"{b['nrmse']:.3f} -> {a['nrmse']:.3f} | "
-                f"{b['nrmse_axes']:.3f} -> {a['nrmse_axes']:.3f} | {fitted} | {s['loop_s']:.0f} |"
+                f"{b['nrmse_axes']:.3f} -> {a['nrmse_axes']:.3f} | {_dv(b)} -> {_dv(a)} | "
+                f"{fitted} | {s['loop_s']:.0f} |"
             )
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _dv(errors: dict[str, float | None]) -> str:
+    value = errors.get("delta_v_pct")
+    return "-" if value is None else f"{value:.2f}"
 
 
 def plot(study: dict[str, object], path: Path) -> None:

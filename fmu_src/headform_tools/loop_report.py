@@ -289,12 +289,14 @@ def markdown(result: LoopResult) -> str:
               f"{_fmt(stats['dispersion'])}).", ""]  # fmt: skip
     if r.get("model_change"):
         lines += [f"Model change (solver/FMU inputs): {_params(r['model_change'])}.", ""]
-    keys = ("peak_pct", "hic15_pct", "hic36_pct", "nrmse", "iso18571")
+    keys = ("peak_pct", "hic15_pct", "hic36_pct", "nrmse", "iso18571", "delta_v_pct")
     lines += ["## Error over the set (mean absolute)", "",
-              "| | peak % | HIC15 % | HIC36 % | NRMSE | ISO 18571 |",
-              "|---|---:|---:|---:|---:|---:|"]  # fmt: skip
+              "| | peak % | HIC15 % | HIC36 % | NRMSE | ISO 18571 | velocity change % |",
+              "|---|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     for label, key in (("before", "error_before"), ("after", "error_after")):
-        lines.append(f"| {label} | " + " | ".join(_fmt(r[key][k]) for k in keys) + " |")
+        lines.append(f"| {label} | " + " | ".join(_fmt(r[key].get(k)) for k in keys) + " |")
+    if r.get("velocity_change_note"):
+        lines += ["", f"Momentum: {r['velocity_change_note']}."]
     lines += ["", "## Effects ranked", "",
               "Score = dBIC = (chi2 - chi2_none) / c + k ln n_eff (lower is better); dLOO = "
               "leave-one-test-out chi2 gain / c; claim when both < "

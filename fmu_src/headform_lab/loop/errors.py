@@ -1,16 +1,26 @@
 """The errors of a model output against a test (peak, HIC15, HIC36 in %, NRMSE of the resultant
 over the pulse, NRMSE of the three channels (the vector difference; what an effect on the lateral
-channels changes), the ISO/TS 18571 rating) and over a set."""
+channels changes), the ISO/TS 18571 rating, the velocity change over the pulse in %) and over a
+set.
+
+The velocity change is the momentum check of a drop: the integral of the specific force over the
+pulse window is the headform's velocity change (gravity adds under 0.3 % over a 5 ms window and
+is the same in model and record). Its error tells a change of the impact's dissipation (the
+rebound) from one of its shape: a stiffness change or a filter of the sensor chain leaves it
+almost unchanged, a damping change moves it (the independent sphere's damping x 1.6: -8 %)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from headform.metrics import hic
+from headform.params import G_UNIT_M_PER_S2
 from headform_lab.loop.dataset import Case, scalar_metrics
 from headform_lab.rating import hic_error_pct, iso18571, nrmse, peak_error_pct
 
-ERROR_KEYS = ("peak_pct", "hic15_pct", "hic36_pct", "nrmse", "nrmse_axes", "iso18571")
+ERROR_KEYS = (
+    "peak_pct", "hic15_pct", "hic36_pct", "nrmse", "nrmse_axes", "iso18571", "delta_v_pct",
+)  # fmt: skip
 
 
 def series_errors(c: Case, model_g: np.ndarray) -> dict[str, float]:
@@ -18,6 +28,7 @@ def series_errors(c: Case, model_g: np.ndarray) -> dict[str, float]:
     meas = np.sqrt(np.sum(c.measured_g**2, axis=1))
     model = np.sqrt(np.sum(model_g**2, axis=1))
     lo, hi = c.window_s
+    dv_model = delta_v_m_per_s(c, model_g)
     return {
         "peak_pct": peak_error_pct(float(model.max()), float(meas.max())),
         "hic15_pct": hic_error_pct(hic(t, model, 0.015).value, hic(t, meas, 0.015).value),
@@ -25,7 +36,17 @@ def series_errors(c: Case, model_g: np.ndarray) -> dict[str, float]:
         "nrmse": nrmse(t, meas, model, t_start_s=lo, t_end_s=hi),
         "nrmse_axes": axes_nrmse(c, model_g),
         "iso18571": iso18571(t, meas, model, t_start_s=lo, t_end_s=hi).overall,
+        "delta_v_pct": 100.0 * (dv_model / delta_v_m_per_s(c, c.measured_g) - 1.0),
     }
+
+
+def delta_v_m_per_s(c: Case, accel_g: np.ndarray) -> float:
+    """Magnitude of the velocity change over the pulse window (m/s): the trapezoidal integral of
+    the recorded axes of ``accel_g`` (the test's time grid)."""
+    lo, hi = c.window_s
+    inside = (c.time_s >= lo) & (c.time_s <= hi)
+    impulse = np.trapezoid(accel_g[inside] * c.axis_mask, c.time_s[inside], axis=0)
+    return float(np.sqrt(np.sum(impulse**2)) * G_UNIT_M_PER_S2)
 
 
 def axes_nrmse(c: Case, model_g: np.ndarray) -> float:
@@ -47,6 +68,25 @@ def scalar_errors(c: Case, model_g: np.ndarray) -> dict[str, float | None]:
         if key in measured:
             out[f"{key}_pct"] = hic_error_pct(model[key], measured[key])
     return out
+
+
+VELOCITY_CHANGE_FINDING_PCT = 2.0
+"""Mean |velocity change error| after the decision above which the report says the data's
+momentum is not explained: 13 times the error that 1 g of noise makes over a 5 ms pulse of the
+certification drop (0.15 %), and above the difference between the effect-free control and its
+reference (under 0.5 %) in the independent study."""
+
+
+def velocity_change_note(before: dict[str, float | None], after: dict[str, float | None]) -> str:
+    """The report's sentence on the set's velocity-change error after (empty if explained)."""
+    b, a = before.get("delta_v_pct"), after.get("delta_v_pct")
+    if a is None or a <= VELOCITY_CHANGE_FINDING_PCT:
+        return ""
+    return (
+        f"the velocity change over the pulse still differs by {a:.1f} % on average after the "
+        f"decision ({b:.1f} % before): the data carry a change of the impact's dissipation (its "
+        "rebound) that the decision does not explain"
+    )
 
 
 def set_errors(per_test: list[dict[str, float | None]]) -> dict[str, float | None]:

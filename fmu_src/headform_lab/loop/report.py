@@ -17,7 +17,12 @@ from headform.params import G_UNIT_M_PER_S2, MODEL_VERSION
 from headform_lab.effects import Effect, effect, setup_label
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Case, Problem, ScalarDataset, noise_groups, scalar_metrics
-from headform_lab.loop.errors import scalar_errors, series_errors, set_errors
+from headform_lab.loop.errors import (
+    scalar_errors,
+    series_errors,
+    set_errors,
+    velocity_change_note,
+)
 from headform_lab.loop.fitting import Candidate
 from headform_lab.loop.selection import Selection
 from headform_lab.loop.simulation import simulation_count
@@ -95,6 +100,7 @@ def build_result(
         "joint_effects_ranked": joint_report,
         "error_before": set_errors(before),
         "error_after": set_errors(after),
+        "velocity_change_note": velocity_change_note(set_errors(before), set_errors(after)),
         "per_test": per_test,
         "data": _data_entry(problem, data),
         "statistics": _statistics(problem, sel, config),
