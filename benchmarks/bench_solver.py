@@ -197,6 +197,8 @@ def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
         "g_relax": material[3] if g_relax is None else g_relax,
         "decay": math.exp(-material[4]), "half_decay": math.exp(-0.5 * material[4]),
         "flow_exponent": material[6], "dt_over_tau": material[4],
+        "g2": material[7], "dt_over_tau2": material[8], "g3": material[9],
+        "dt_over_tau3": material[10], "series_state": arrays["series"].copy(),
     }  # fmt: skip
     names = inspect.signature(element_module.element_forces.py_func).parameters
     return [scalars[n] if n in scalars else arrays[n].copy() for n in names]

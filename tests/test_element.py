@@ -24,6 +24,7 @@ from headform.element import (
     hourglass_stiffness,
     hourglass_vectors,
     reference_quantities,
+    series_array,
     vector_exp,
     vector_log,
 )
@@ -68,14 +69,18 @@ class Elements:
         half_decay: float = 1.0,
         flow_exponent: float = 1.0,
         dt_over_tau: float = 0.0,
+        series: tuple[np.ndarray, float, float, float, float] | None = None,
     ) -> tuple[np.ndarray, float, float, float, float]:
-        """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J)."""
+        """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J).
+        ``series``: (its state array, G2, dt / tau2, G3, dt / tau3) of a Prony series."""
         f = np.zeros_like(x)
+        state, g2, r2, g3, r3 = series if series is not None else (np.zeros(0), 0, 0, 0, 0)
         values = {
             "x": x, "conn": self.hexes, "elem": self.elem,
             "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
             "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
-            "f": f,
+            "series_state": state, "g2": float(g2), "dt_over_tau2": float(r2), "g3": float(g3),
+            "dt_over_tau3": float(r3), "f": f,
         }  # fmt: skip
         w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
         return f, w, e_hg, w_visc, j_min
@@ -374,6 +379,62 @@ def test_maxwell_branch_relaxes_at_held_strain() -> None:
     loads = np.array(loads)
     assert loads[0] == pytest.approx(g1 * 0.01 * math.exp(-0.5 * dt / relax), rel=1e-3)
     np.testing.assert_allclose(loads[1:] / loads[:-1], decay, rtol=1e-12)
+
+
+SERIES_G_PA = (1.0e6, 4.0e5, 2.0e5)
+SERIES_TAU_S = (1.0e-4, 1.0e-3, 1.0e-2)
+
+
+def _series_forces(cube: Elements, state: np.ndarray, x: np.ndarray, dt: float) -> np.ndarray:
+    """Forces of the three-branch Prony series of SERIES_G_PA / SERIES_TAU_S alone."""
+    (g1, g2, g3), (t1, t2, t3) = SERIES_G_PA, SERIES_TAU_S
+    f, _, _, _, _ = cube.forces(
+        x, c10=0.0, c01=0.0, bulk=0.0, g_relax=g1, decay=math.exp(-dt / t1),
+        half_decay=math.exp(-0.5 * dt / t1), series=(state, g2, dt / t2, g3, dt / t3),
+    )  # fmt: skip
+    return f
+
+
+def test_prony_series_relaxes_branch_by_branch_at_held_strain() -> None:
+    """A step shear g held: the load is g sum_k G_k exp(-dt/2tau_k) exp(-n dt/tau_k) at step n
+    (the three branches relax each with its own time; 0.1, 1 and 10 ms)."""
+    cube, dt, shear = unit_cube(), 1.0e-5, 0.01
+    state = series_array(1, True)
+    f_grad = np.eye(3)
+    f_grad[0, 1] = shear
+    x = UNIT_CUBE @ f_grad.T
+    loads = np.array([-_series_forces(cube, state, x, dt)[FACE_X2, 0].sum() for _ in range(300)])
+    n = np.arange(300)
+    exact = shear * sum(g * math.exp(-0.5 * dt / tau) * np.exp(-n * dt / tau)
+                        for g, tau in zip(SERIES_G_PA, SERIES_TAU_S, strict=True))  # fmt: skip
+    # finite strain (g = 0.01) changes the shear load by O(g^2); bound 1e-3
+    np.testing.assert_allclose(loads, exact, rtol=1e-3)
+    assert loads[-1] / loads[0] == pytest.approx(exact[-1] / exact[0], rel=1e-9)
+
+
+def test_prony_series_dissipation_per_cycle_is_the_sum_of_the_branches() -> None:
+    """Harmonic shear g0 sin(w t), w = 1 / 1 ms: the work of one steady cycle is
+    pi g0^2 V sum_k G_k w tau_k / (1 + (w tau_k)^2) (the three branches' loss moduli), after 12
+    cycles (the slowest branch's start-up transient then exp(-7.5))."""
+    cube = unit_cube()
+    state = series_array(1, True)
+    amplitude, omega = 1.0e-3, 1.0e3
+    n_cycle = 2000
+    dt = 2.0 * math.pi / omega / n_cycle
+    work = 0.0
+    x_prev = f_prev = None
+    for step in range(13 * n_cycle + 1):
+        f_grad = np.eye(3)
+        f_grad[0, 1] = amplitude * math.sin(omega * step * dt)
+        x = UNIT_CUBE @ f_grad.T
+        applied = -_series_forces(cube, state, x, dt)
+        if step > 12 * n_cycle:
+            work += 0.5 * float(np.sum((applied + f_prev) * (x - x_prev)))
+        x_prev, f_prev = x, applied
+    loss = sum(g * omega * tau / (1.0 + (omega * tau) ** 2)
+               for g, tau in zip(SERIES_G_PA, SERIES_TAU_S, strict=True))  # fmt: skip
+    # the 10 ms branch's transient: its relative share of the work about exp(-7.5) ~ 6e-4
+    assert work == pytest.approx(math.pi * loss * amplitude**2, rel=2e-3)
 
 
 def test_power_law_branch_relaxation_rate_follows_the_overstress() -> None:

@@ -171,6 +171,23 @@ def element_array(
     return blocks.ravel()
 
 
+# Rows of a block of the Prony series' array (its second and third branches, linear; the first
+# branch's state stays in the element array): their overstresses between steps, and their sum of
+# the pass, which the first branch's pass pushes forward with its own.
+SERIES_ROW_H2 = 0  # 6 rows: h of the second branch, 00 11 22 01 12 02
+SERIES_ROW_H3 = 6  # 6 rows: h of the third branch
+SERIES_ROW_SUM = 12  # 6 rows: h2 + h3 after this step's update (scratch)
+SERIES_ROWS = 18
+SERIES_BLOCK = SERIES_ROWS * ROW_STRIDE
+
+
+def series_array(n_elements: int, active: bool) -> np.ndarray:
+    """The Prony series' state at rest (no overstress): blocks of LANES elements like the
+    element array's, or an empty array when the skin has no second or third branch."""
+    n_blocks = -(-n_elements // LANES) if active else 0
+    return np.zeros(n_blocks * SERIES_BLOCK)
+
+
 def with_hourglass_stiffness(elem: np.ndarray, k_hg: np.ndarray) -> np.ndarray:
     """A copy of the element array ``elem`` with the hourglass stiffness ``k_hg`` (ne,)."""
     out = elem.copy()
@@ -431,11 +448,46 @@ def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) ->
 
 
 @nb.njit(cache=True, inline="always")
+def _series_pass(
+    b: np.ndarray, p: np.ndarray, g2: float, e2: float, eh2: float, g3: float, e3: float,
+    eh3: float,
+) -> None:
+    """The Prony series' second and third branches of every lane (block ``p`` of the series'
+    array): Simo's recursive update of each from the change of Cbar since the last step (the
+    element array's ROW_CBAR, before the first branch's pass overwrites it), and their sum."""
+    s = ROW_STRIDE
+    for i in range(LANES):
+        y = b[ROW_CUBE_ROOT * s + i]
+        j23 = y * y
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = _row9(b, i, ROW_GRAD)
+        c = (
+            j23 * (f00 * f00 + f10 * f10 + f20 * f20),
+            j23 * (f01 * f01 + f11 * f11 + f21 * f21),
+            j23 * (f02 * f02 + f12 * f12 + f22 * f22),
+            j23 * (f00 * f01 + f10 * f11 + f20 * f21),
+            j23 * (f01 * f02 + f11 * f12 + f21 * f22),
+            j23 * (f00 * f02 + f10 * f12 + f20 * f22),
+        )
+        for k in range(6):
+            dc = c[k] - b[(ROW_CBAR + k) * s + i]
+            r2 = (SERIES_ROW_H2 + k) * s + i
+            r3 = (SERIES_ROW_H3 + k) * s + i
+            h2 = e2 * p[r2] + eh2 * g2 * dc
+            h3 = e3 * p[r3] + eh3 * g3 * dc
+            p[r2] = h2
+            p[r3] = h3
+            p[(SERIES_ROW_SUM + k) * s + i] = h2 + h3
+
+
+@nb.njit(cache=True, inline="always")
 def _viscous_pass(
-    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool
+    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool,
+    p: np.ndarray, series: bool,
 ) -> None:
     """The viscoelastic branch of every lane: update its overstress, add its Kirchhoff stress
-    to ROW_TAU and store V0 times its work over the step that just ended in ROW_VISCOUS."""
+    (with ``series``, that of the Prony series' other branches too, from block ``p`` of the
+    series' array) to ROW_TAU and store V0 times the branches' work over the step that just
+    ended in ROW_VISCOUS."""
     s = ROW_STRIDE
     for i in range(LANES):
         g = _row9(b, i, ROW_GRAD)
@@ -479,6 +531,14 @@ def _viscous_pass(
         b[cb + 3 * s] = c01_
         b[cb + 4 * s] = c12_
         b[cb + 5 * s] = c02_
+        if series:
+            q = SERIES_ROW_SUM * s + i
+            h00 += p[q]
+            h11 += p[q + s]
+            h22 += p[q + 2 * s]
+            h01 += p[q + 3 * s]
+            h12 += p[q + 4 * s]
+            h02 += p[q + 5 * s]
         # push forward: tau_v = dev(F h F^T)
         m00 = f00 * h00 + f01 * h01 + f02 * h02
         m01 = f00 * h01 + f01 * h11 + f02 * h12
@@ -633,6 +693,11 @@ def element_forces(
     half_decay: float,
     flow_exponent: float,
     dt_over_tau: float,
+    series_state: np.ndarray,
+    g2: float,
+    dt_over_tau2: float,
+    g3: float,
+    dt_over_tau3: float,
     f: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
@@ -655,13 +720,21 @@ def element_forces(
     :mod:`headform.material`): the decay is then computed per element from ``dt_over_tau = dt /
     tau0`` and the overstress of the previous step. ROW_PV and ROW_FPREV keep the branch's
     first Piola-Kirchhoff stress and the deformation gradient of the previous step, so that the
-    branch's work over the step that just ended is exact to second order. Returns (strain
+    branch's work over the step that just ended is exact to second order. ``series_state``
+    (:func:`series_array`) carries a Prony series' second and third branches (linear, shear
+    moduli ``g2``, ``g3``, ``dt_over_tau2 = dt / tau2``, ``dt_over_tau3``), in parallel with the
+    first: empty when the skin has none. Returns (strain
     energy J, hourglass energy J, that work J, smallest element J). A non-positive smallest J
     means an inverted element (its forces are left out); the caller stops the run.
     """
     ne = conn.shape[0]
-    visc = g_relax > 0.0
+    series = series_state.shape[0] > 0
+    visc = g_relax > 0.0 or series
     power_law = flow_exponent != 1.0
+    e2 = math.exp(-dt_over_tau2)
+    eh2 = math.exp(-0.5 * dt_over_tau2)
+    e3 = math.exp(-dt_over_tau3)
+    eh3 = math.exp(-0.5 * dt_over_tau3)
     s = ROW_STRIDE
     w_total = 0.0
     e_hg = 0.0
@@ -679,7 +752,10 @@ def element_forces(
         if visc:
             if power_law:
                 _power_law_decay(b, flow_exponent, dt_over_tau)
-            _viscous_pass(b, g_relax, decay, half_decay, power_law)
+            p = series_state[blk * SERIES_BLOCK : (blk + 1) * SERIES_BLOCK] if series else b
+            if series:
+                _series_pass(b, p, g2, e2, eh2, g3, e3, eh3)
+            _viscous_pass(b, g_relax, decay, half_decay, power_law, p, series)
         _force_pass(b)
         for e in range(first, min(first + LANES, ne)):
             i = e - first

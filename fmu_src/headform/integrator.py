@@ -63,6 +63,7 @@ def run_steps(
     wall_nodes: np.ndarray,
     conn: np.ndarray,
     elem: np.ndarray,
+    series_state: np.ndarray,
     material: np.ndarray,
     rb_pos: np.ndarray,
     rb_vel: np.ndarray,
@@ -81,7 +82,8 @@ def run_steps(
 ) -> int:
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
-    ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m).
+    ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m, G2, dt/tau2, G3,
+    dt/tau3); ``series_state`` the Prony series' second and third branches (empty if none).
     ``rb_param`` = (mass, g, dt, support k, c, mass). Contact is the penalty of the points
     ``pt_nodes`` and the kinematic rigid wall of ``wall_nodes`` (one of the two is empty).
     Returns the
@@ -95,6 +97,10 @@ def run_steps(
     dt_over_tau = material[4]
     mu = material[5]
     flow_exponent = material[6]
+    g2 = material[7]
+    dt_over_tau2 = material[8]
+    g3 = material[9]
+    dt_over_tau3 = material[10]
     decay = math.exp(-dt_over_tau)
     half_decay = math.exp(-0.5 * dt_over_tau)
     m_rb = rb_param[R_MASS]
@@ -133,6 +139,11 @@ def run_steps(
             half_decay,
             flow_exponent,
             dt_over_tau,
+            series_state,
+            g2,
+            dt_over_tau2,
+            g3,
+            dt_over_tau3,
             f,
         )
         if j_min < acc[A_JMIN]:

@@ -72,6 +72,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "skin_relaxation_modulus_pa": (0.0, 1e8),
     "skin_relaxation_time_s": (1e-6, 10.0),
     "skin_flow_exponent": (1.0, 20.0),
+    "skin_relaxation_modulus_2_pa": (0.0, 1e8),
+    "skin_relaxation_time_2_s": (1e-6, 10.0),
+    "skin_relaxation_modulus_3_pa": (0.0, 1e8),
+    "skin_relaxation_time_3_s": (1e-6, 10.0),
     "friction_coefficient": (0.0, 2.0),
     "mesh_level": (1, 4),
     "mesh_divisions": (0, 60),
@@ -140,6 +144,13 @@ class HeadformParams:
     at an overstress of 1 MPa (headform.material)."""
     skin_flow_exponent: float = 1.689323
     """Stress exponent m of the branch's power-law dashpot (1 = linear Prony branch)."""
+    skin_relaxation_modulus_2_pa: float = 0.0
+    """Shear modulus of a second viscoelastic branch, a linear Prony branch in parallel with
+    the first (0 = none, the default): with the third, a Prony series of up to three terms."""
+    skin_relaxation_time_2_s: float = 1.0e-3
+    skin_relaxation_modulus_3_pa: float = 0.0
+    """Shear modulus of a third, linear Prony branch (0 = none)."""
+    skin_relaxation_time_3_s: float = 1.0e-2
     friction_coefficient: float = 0.41
     mesh_level: int = 1
     mesh_divisions: int = 14
@@ -211,6 +222,10 @@ class HeadformParams:
             "skin_relaxation_modulus_pa",
             "skin_relaxation_time_s",
             "skin_flow_exponent",
+            "skin_relaxation_modulus_2_pa",
+            "skin_relaxation_time_2_s",
+            "skin_relaxation_modulus_3_pa",
+            "skin_relaxation_time_3_s",
             "friction_coefficient",
         ):
             _check_table(name, getattr(self, name))

@@ -23,6 +23,7 @@ from headform.element import (
     element_array,
     hourglass_stiffness,
     reference_quantities,
+    series_array,
     with_hourglass_stiffness,
 )
 from headform.material import dilatational_wave_speed_m_per_s
@@ -71,7 +72,10 @@ def stable_time_step_s(
     :func:`smallest_element_length_m`) plus the largest k / m of a node's penalty contact springs
     (``node_contact_omega2``, 0 for the kinematic wall)."""
     c = dilatational_wave_speed_m_per_s(
-        params.skin_c10_pa + 0.5 * params.skin_relaxation_modulus_pa, params.skin_c01_pa,
+        params.skin_c10_pa + 0.5 * (params.skin_relaxation_modulus_pa
+                                    + params.skin_relaxation_modulus_2_pa
+                                    + params.skin_relaxation_modulus_3_pa),
+        params.skin_c01_pa,
         params.skin_bulk_modulus_pa, params.skin_density_kg_per_m3,
     )  # fmt: skip
     omega_max = math.sqrt((2.0 * c / length_m) ** 2 + node_contact_omega2)
@@ -283,6 +287,10 @@ class Simulation:
             "elem": with_hourglass_stiffness(
                 geometry.elem, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
             ),
+            "series": series_array(
+                mesh.n_elements,
+                p.skin_relaxation_modulus_2_pa > 0.0 or p.skin_relaxation_modulus_3_pa > 0.0,
+            ),
             "rb_pos": rb_pos,
             "rb_vel": v_lin.copy(),
             "rb_q": q0,
@@ -312,6 +320,10 @@ class Simulation:
                     self.dt_s / p.skin_relaxation_time_s,
                     p.friction_coefficient,
                     p.skin_flow_exponent,
+                    p.skin_relaxation_modulus_2_pa,
+                    self.dt_s / p.skin_relaxation_time_2_s,
+                    p.skin_relaxation_modulus_3_pa,
+                    self.dt_s / p.skin_relaxation_time_3_s,
                 ]
             ),  # fmt: skip
             "rb_inertia": rb.inertia_body_kg_m2,
@@ -361,7 +373,7 @@ class Simulation:
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
             c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], c["conn"], a["elem"], c["material"],
+            c["wall_nodes"], c["conn"], a["elem"], a["series"], c["material"],
             a["rb_pos"], a["rb_vel"], a["rb_q"],
             a["rb_mom"], c["rb_inertia"], c["rb_inv_inertia"], c["rb_param"], c["accel_r"],
             c["centre_r"], a["acc"], a["hist"], *self._scratch,

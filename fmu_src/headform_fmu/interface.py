@@ -401,6 +401,15 @@ VARIABLES: tuple[Variable, ...] = (
     _p("mesh_pole_grading", "1", _HF.mesh_pole_grading,
        "Polar grading of the skin mesh's nodes along their meridians: spacing x (1 - g) at "
        "the pole, finer near the impact point; 0 = uniform (the 'graded' mesh: 0.22)"),
+    _p("skin_relaxation_modulus_2_pa", "Pa", _HF.skin_relaxation_modulus_2_pa,
+       "Shear modulus of the skin's second viscoelastic branch (linear Prony, in parallel with "
+       "the first); 0 = none"),
+    _p("skin_relaxation_time_2_s", "s", _HF.skin_relaxation_time_2_s,
+       "Relaxation time of the skin's second viscoelastic branch"),
+    _p("skin_relaxation_modulus_3_pa", "Pa", _HF.skin_relaxation_modulus_3_pa,
+       "Shear modulus of the skin's third viscoelastic branch (linear Prony); 0 = none"),
+    _p("skin_relaxation_time_3_s", "s", _HF.skin_relaxation_time_3_s,
+       "Relaxation time of the skin's third viscoelastic branch"),
 )
 """Every variable, in value-reference order."""
 
