@@ -222,7 +222,7 @@ def test_each_skin_law_is_an_effect_that_sets_its_constants() -> None:
     bulk modulus follows its instantaneous Poisson ratio; the branch stays inside the solver's
     parameter table when the base is near its bound."""
     from headform_lab.effects import LAW_EFFECTS, LIBRARY_NAMES
-    from headform_lab.identification import LAWS
+    from headform_lab.identification import LAWS, SERIES_TIMES_S
 
     assert set(LAW_EFFECTS) == set(LAWS) and LIBRARY_NAMES == EFFECT_NAMES + tuple(LAWS)
     base, cond = preset("adult"), DropConditions()
@@ -242,6 +242,12 @@ def test_each_skin_law_is_an_effect_that_sets_its_constants() -> None:
     assert q.skin_relaxation_modulus_pa == 1.0e8
     power = effect("mooney_rivlin_power_law_flow")
     assert power.values(np.array([-1.0, 0.0, 0.0]))["skin_flow_exponent"] == 1.0
+    series = effect("mooney_rivlin_prony_series")  # its times are the law's: no time factor
+    assert "relaxation_time_factor" not in [q.name for q in series.parameters]
+    q, _ = series.apply_model(base, cond, series.values(np.zeros(3)))
+    assert (q.skin_flow_exponent, q.skin_relaxation_time_3_s) == (1.0, SERIES_TIMES_S[2])
+    assert q.skin_relaxation_modulus_pa == base.skin_relaxation_modulus_pa
+    assert q.skin_relaxation_modulus_2_pa == pytest.approx(5.0e6)
     for fx in LAW_EFFECTS.values():
         for point in fx.design:
             fx.apply_model(base, cond, fx.values(np.array(point)))  # every design point valid

@@ -836,11 +836,16 @@ SKIN_LAW_FREE: dict[str, EffectParameter] = {
     "skin_flow_exponent": EffectParameter("skin_flow_exponent", 2.0, 1.0),
     "shear_scale": EffectParameter("shear_scale", 1.0, math.log(3.0), log=True),
     "instantaneous_poisson_ratio": EffectParameter("instantaneous_poisson_ratio", 0.33, 0.12),
+    "skin_relaxation_modulus_2_pa": EffectParameter("skin_relaxation_modulus_2_pa", 5.0e6,
+                                                    math.log(10.0), log=True),
+    "skin_relaxation_modulus_3_pa": EffectParameter("skin_relaxation_modulus_3_pa", 1.0e6,
+                                                    math.log(10.0), log=True),
 }
 """The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
 instantaneous Poisson ratio 0.21..0.45 (around their identification on seed Table 5: 0.99,
-0.33)."""
+0.33), the Prony series' second and third moduli 0.5..50 and 0.1..10 MPa (its 0.7 and 10 ms
+branches)."""
 SKIN_LAW_BOUNDS_U = {"skin_flow_exponent": (-1.0, 2.0)}
 
 
@@ -853,6 +858,8 @@ def _law_apply(name: str) -> ModelApply:
         values = {k: float(x) for k, x in v.items() if not k.endswith("_factor")}
         for field_name, factor in (("skin_relaxation_modulus_pa", "relaxation_modulus_factor"),
                                    ("skin_relaxation_time_s", "relaxation_time_factor")):
+            if factor not in v:
+                continue
             lo, hi = RANGES[field_name]
             values[field_name] = min(max(getattr(p, field_name) * v[factor], lo), hi)
         seed = {f: HeadformParams.__dataclass_fields__[f].default for f in SEED_ELASTIC_FIELDS}
@@ -865,11 +872,18 @@ def _law_effect(name: str) -> Effect:
     """The skin law ``name`` of :data:`headform_lab.identification.LAWS` in place of the base
     model's: its relaxation branch's modulus and time as factors of the base's (0.25x..4x) and
     its other constants (:data:`SKIN_LAW_FREE`) free; the elastic constants the law does not
-    set are the seed's. The branch's constants stay inside the solver's parameter table
+    set are the seed's (a law whose relaxation time is fixed, the Prony series, has no time
+    factor). The branch's constants stay inside the solver's parameter table
     (:data:`headform.params.RANGES`: a base calibrated near 1e8 Pa is not moved past it)."""
     law = LAWS[name]
     visco = EFFECTS["skin_viscoelasticity"].parameters
-    branch = tuple(replace(q, scale=math.log(4.0), tolerance=0.0) for q in visco)
+    fitted = {c.name for c in law.constants}
+    branch = tuple(
+        replace(q, scale=math.log(4.0), tolerance=0.0)
+        for q, field_name in zip(visco, ("skin_relaxation_modulus_pa", "skin_relaxation_time_s"),
+                                 strict=True)
+        if field_name in fitted
+    )  # fmt: skip
     extra = tuple(SKIN_LAW_FREE[c.name] for c in law.constants if c.name in SKIN_LAW_FREE)
     parameters = extra + branch
     bounds = tuple(SKIN_LAW_BOUNDS_U.get(q.name, (-1.0, 1.0)) for q in parameters)

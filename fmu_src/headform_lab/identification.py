@@ -105,6 +105,28 @@ def _prony(values: dict[str, float]) -> dict[str, float]:
     }
 
 
+SERIES_TIMES_S = (5.0e-5, 7.0e-4, 1.0e-2)
+"""Relaxation times of the Prony series candidate, one per 1.15 decades over 0.05..10 ms (the
+pulse lasts about 3 ms): the moduli are fitted, the times fixed, as a Prony series is fitted to
+a relaxation spectrum."""
+G2 = Constant("skin_relaxation_modulus_2_pa", "Pa", 5.0e6, 1.0e4, 1.0e8)
+G3 = Constant("skin_relaxation_modulus_3_pa", "Pa", 1.0e6, 1.0e4, 1.0e8)
+
+
+def _series(values: dict[str, float]) -> dict[str, float]:
+    """Three linear branches at :data:`SERIES_TIMES_S` with the moduli of ``values``."""
+    t1, t2, t3 = SERIES_TIMES_S
+    return {
+        "skin_relaxation_modulus_pa": values["skin_relaxation_modulus_pa"],
+        "skin_relaxation_time_s": t1,
+        "skin_flow_exponent": 1.0,
+        "skin_relaxation_modulus_2_pa": values["skin_relaxation_modulus_2_pa"],
+        "skin_relaxation_time_2_s": t2,
+        "skin_relaxation_modulus_3_pa": values["skin_relaxation_modulus_3_pa"],
+        "skin_relaxation_time_3_s": t3,
+    }
+
+
 def _compressible(values: dict[str, float]) -> dict[str, float]:
     """Mooney-Rivlin with the seed's C01/C10 ratio scaled by ``shear_scale`` and the bulk modulus
     from the Poisson ratio of the instantaneous shear modulus 2 (C10 + C01) + G1."""
@@ -138,6 +160,13 @@ LAWS: dict[str, SkinLaw] = {
             "bulk modulus from the instantaneous Poisson ratio) + one linear Prony branch",
             (SHEAR_SCALE, POISSON, G1, TAU),
             _compressible,
+        ),
+        SkinLaw(
+            "mooney_rivlin_prony_series",
+            "the seed's Mooney-Rivlin + a Prony series of three linear branches at fixed "
+            "relaxation times 0.05 / 0.7 / 10 ms, their three shear moduli fitted",
+            (G1, G2, G3),
+            _series,
         ),
     )
 }
