@@ -10,7 +10,8 @@ set of peak/HIC results, :func:`~headform_lab.loop.dataset.read_scalar_dataset`)
    both sides. Time is aligned by contact onset, then refined: every fit below carries one time
    shift per test as a nuisance parameter (within +-0.5 ms of the onset alignment);
 2. computes the residual and the errors per test and for the set (peak, HIC15, HIC36 in %, the
-   NRMSE of the resultant over the pulse, the ISO/TS 18571 rating, :mod:`headform_lab.rating`) and
+   NRMSE of the resultant over the pulse, the ISO/TS 18571 rating, :mod:`headform_lab.rating`,
+   the velocity change over the pulse) and
    the noise floor from the record's quiet segment (pre-trigger, else the free flight after
    the rebound, else the tail: :func:`headform_lab.measured.record_noise_floor`; per axis,
    pooled over the tests of one sample rate and filter), plus the
@@ -52,13 +53,10 @@ set of peak/HIC results, :func:`~headform_lab.loop.dataset.read_scalar_dataset`)
    parameters; measurement effects: the corrected measurement chain) and the errors are
    reported before and after (:mod:`~headform_lab.loop.report`).
 
-Model effects are fitted on a quadratic surrogate: the effect's design points (3 simulations
-per test for one parameter, 6 for two) give a quadratic interpolation of the chain output in
-the unit coordinates; the fitted point is then simulated ("verified"), the surrogate is shifted
-to pass through that simulation (space mapping) and refitted for ``refine_rounds`` more rounds.
-Every reported score and error of a verified effect comes from real simulations; the
-leave-one-out refits use the corrected surrogate. Simulations are cached by their inputs
-(frozen parameter dataclasses), so the design points are shared between data sets.
+Model effects are fitted on a quadratic surrogate, verified and corrected by real simulations
+(:mod:`~headform_lab.loop.fitting`); every reported score and error of a verified effect comes
+from real simulations. Simulations are cached by their inputs (frozen parameter dataclasses),
+so the design points are shared between data sets.
 
 Modules: :mod:`~headform_lab.loop.config` (the settings), :mod:`~headform_lab.loop.simulation`
 (the cached simulations), :mod:`~headform_lab.loop.dataset`, :mod:`~headform_lab.loop.fitting`,

@@ -2,10 +2,12 @@
 over its unit coordinates and one time shift per test.
 
 Model effects are fitted on a quadratic surrogate (:class:`Surrogate`): the effect's design
-points give a quadratic interpolation of the chain output in the unit coordinates; the fitted
+points (3 simulations per test for one parameter, 6 for two) give a quadratic interpolation of
+the chain output in the unit coordinates; the fitted
 point is then simulated ("verified"), the surrogate is shifted to pass through that simulation
-(space mapping) and refitted for ``refine_rounds`` more rounds. Measurement effects change the
-measurement chain of the current model's simulations.
+(space mapping) and refitted for ``refine_rounds`` more rounds; the leave-one-out refits use the
+corrected surrogate. Measurement effects change the measurement chain of the current model's
+simulations.
 """
 
 from __future__ import annotations
