@@ -34,6 +34,7 @@ CANDIDATES: tuple[tuple[str, bool], ...] = (
     ("mooney_rivlin_power_law_flow", False),
     ("mooney_rivlin_power_law_flow", True),
     ("compressible_mooney_rivlin_prony", True),
+    ("mooney_rivlin_prony_series", True),
 )
 """(skin law, with the ground-plate set-up effect on the hand-release drops) of every candidate."""
 

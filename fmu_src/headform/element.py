@@ -172,12 +172,15 @@ def element_array(
 
 
 # Rows of a block of the Prony series' array (its second and third branches, linear; the first
-# branch's state stays in the element array): their overstresses between steps, and their sum of
-# the pass, which the first branch's pass pushes forward with its own.
+# branch's state stays in the element array): their overstresses and first Piola-Kirchhoff
+# stress between steps, and their work of the pass. A second array in a lane loop costs the
+# loop its vectorisation (LLVM will not check this many rows for aliasing), so only the
+# series' own pass reads it: the default skin's passes are those of one array.
 SERIES_ROW_H2 = 0  # 6 rows: h of the second branch, 00 11 22 01 12 02
 SERIES_ROW_H3 = 6  # 6 rows: h of the third branch
-SERIES_ROW_SUM = 12  # 6 rows: h2 + h3 after this step's update (scratch)
-SERIES_ROWS = 18
+SERIES_ROW_PV = 12  # 9 rows: the two branches' P of the previous step, row-major
+SERIES_ROW_WORK = 21  # V0 times their work over the step that just ended (scratch)
+SERIES_ROWS = 22
 SERIES_BLOCK = SERIES_ROWS * ROW_STRIDE
 
 
@@ -448,18 +451,54 @@ def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) ->
 
 
 @nb.njit(cache=True, inline="always")
+def _series_update(
+    b: np.ndarray, p: np.ndarray, i: int, k: int, c_k: float, g2: float, e2: float, eh2: float,
+    g3: float, e3: float, eh3: float,
+) -> float:
+    """Component k of the second and third branches' overstress updated from Cbar's change
+    (``c_k`` now, ROW_CBAR before); returns their sum."""
+    s = ROW_STRIDE
+    dc = c_k - b[(ROW_CBAR + k) * s + i]
+    r2 = (SERIES_ROW_H2 + k) * s + i
+    r3 = (SERIES_ROW_H3 + k) * s + i
+    h2 = e2 * p[r2] + eh2 * g2 * dc
+    h3 = e3 * p[r3] + eh3 * g3 * dc
+    p[r2] = h2
+    p[r3] = h3
+    return h2 + h3
+
+
+@nb.njit(cache=True, inline="always")
+def _series_work(b: np.ndarray, p: np.ndarray, i: int, k: int, pv: float, grad: float) -> float:
+    """Component k of (P(t_n-1) + P(t_n)) : (F(t_n) - F(t_n-1)) of the two branches; stores
+    their P of t_n (the first branch's pass stores F)."""
+    kp = (SERIES_ROW_PV + k) * ROW_STRIDE + i
+    work = (p[kp] + pv) * (grad - b[(ROW_FPREV + k) * ROW_STRIDE + i])
+    p[kp] = pv
+    return work
+
+
+@nb.njit(cache=True, inline="always")
 def _series_pass(
     b: np.ndarray, p: np.ndarray, g2: float, e2: float, eh2: float, g3: float, e3: float,
     eh3: float,
 ) -> None:
     """The Prony series' second and third branches of every lane (block ``p`` of the series'
-    array): Simo's recursive update of each from the change of Cbar since the last step (the
-    element array's ROW_CBAR, before the first branch's pass overwrites it), and their sum."""
+    array): Simo's recursive update of each from the change of Cbar since the last step, their
+    Kirchhoff stress dev(F (h2 + h3) F^T) added to ROW_TAU, and V0 times their work over the
+    step that just ended (as the first branch's, trapezoidal in the stress) in SERIES_ROW_WORK.
+    It runs before the first branch's pass, which then overwrites ROW_CBAR and ROW_FPREV with
+    this step's values (it runs also when G1 is 0)."""
     s = ROW_STRIDE
     for i in range(LANES):
+        g = _row9(b, i, ROW_GRAD)
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+        jac = b[ROW_JAC * s + i]
+        ok = jac > 0.0
+        inv = _inverse(g, jac if ok else 1.0)
+        v0 = b[ROW_VOL0 * s + i] * (1.0 if ok else 0.0)
         y = b[ROW_CUBE_ROOT * s + i]
         j23 = y * y
-        f00, f01, f02, f10, f11, f12, f20, f21, f22 = _row9(b, i, ROW_GRAD)
         c = (
             j23 * (f00 * f00 + f10 * f10 + f20 * f20),
             j23 * (f01 * f01 + f11 * f11 + f21 * f21),
@@ -468,26 +507,60 @@ def _series_pass(
             j23 * (f01 * f02 + f11 * f12 + f21 * f22),
             j23 * (f00 * f02 + f10 * f12 + f20 * f22),
         )
-        for k in range(6):
-            dc = c[k] - b[(ROW_CBAR + k) * s + i]
-            r2 = (SERIES_ROW_H2 + k) * s + i
-            r3 = (SERIES_ROW_H3 + k) * s + i
-            h2 = e2 * p[r2] + eh2 * g2 * dc
-            h3 = e3 * p[r3] + eh3 * g3 * dc
-            p[r2] = h2
-            p[r3] = h3
-            p[(SERIES_ROW_SUM + k) * s + i] = h2 + h3
+        h00 = _series_update(b, p, i, 0, c[0], g2, e2, eh2, g3, e3, eh3)
+        h11 = _series_update(b, p, i, 1, c[1], g2, e2, eh2, g3, e3, eh3)
+        h22 = _series_update(b, p, i, 2, c[2], g2, e2, eh2, g3, e3, eh3)
+        h01 = _series_update(b, p, i, 3, c[3], g2, e2, eh2, g3, e3, eh3)
+        h12 = _series_update(b, p, i, 4, c[4], g2, e2, eh2, g3, e3, eh3)
+        h02 = _series_update(b, p, i, 5, c[5], g2, e2, eh2, g3, e3, eh3)
+        m00 = f00 * h00 + f01 * h01 + f02 * h02
+        m01 = f00 * h01 + f01 * h11 + f02 * h12
+        m02 = f00 * h02 + f01 * h12 + f02 * h22
+        m10 = f10 * h00 + f11 * h01 + f12 * h02
+        m11 = f10 * h01 + f11 * h11 + f12 * h12
+        m12 = f10 * h02 + f11 * h12 + f12 * h22
+        m20 = f20 * h00 + f21 * h01 + f22 * h02
+        m21 = f20 * h01 + f21 * h11 + f22 * h12
+        m22 = f20 * h02 + f21 * h12 + f22 * h22
+        v00 = m00 * f00 + m01 * f01 + m02 * f02
+        v11 = m10 * f10 + m11 * f11 + m12 * f12
+        v22 = m20 * f20 + m21 * f21 + m22 * f22
+        v01 = m00 * f10 + m01 * f11 + m02 * f12
+        v12 = m10 * f20 + m11 * f21 + m12 * f22
+        v02 = m00 * f20 + m01 * f21 + m02 * f22
+        tr = (v00 + v11 + v22) / 3.0
+        v00 -= tr
+        v11 -= tr
+        v22 -= tr
+        t = ROW_TAU * s + i
+        b[t] += v00
+        b[t + s] += v11
+        b[t + 2 * s] += v22
+        b[t + 3 * s] += v01
+        b[t + 4 * s] += v12
+        b[t + 5 * s] += v02
+        i00, i01, i02, i10, i11, i12, i20, i21, i22 = inv
+        # P = tau F^-T, row-major, and its work against the change of F since the last step
+        work = (
+            _series_work(b, p, i, 0, v00 * i00 + v01 * i01 + v02 * i02, f00)
+            + _series_work(b, p, i, 1, v00 * i10 + v01 * i11 + v02 * i12, f01)
+            + _series_work(b, p, i, 2, v00 * i20 + v01 * i21 + v02 * i22, f02)
+            + _series_work(b, p, i, 3, v01 * i00 + v11 * i01 + v12 * i02, f10)
+            + _series_work(b, p, i, 4, v01 * i10 + v11 * i11 + v12 * i12, f11)
+            + _series_work(b, p, i, 5, v01 * i20 + v11 * i21 + v12 * i22, f12)
+            + _series_work(b, p, i, 6, v02 * i00 + v12 * i01 + v22 * i02, f20)
+            + _series_work(b, p, i, 7, v02 * i10 + v12 * i11 + v22 * i12, f21)
+            + _series_work(b, p, i, 8, v02 * i20 + v12 * i21 + v22 * i22, f22)
+        )
+        p[SERIES_ROW_WORK * s + i] = 0.5 * v0 * work
 
 
 @nb.njit(cache=True, inline="always")
 def _viscous_pass(
-    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool,
-    p: np.ndarray, series: bool,
+    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool
 ) -> None:
     """The viscoelastic branch of every lane: update its overstress, add its Kirchhoff stress
-    (with ``series``, that of the Prony series' other branches too, from block ``p`` of the
-    series' array) to ROW_TAU and store V0 times the branches' work over the step that just
-    ended in ROW_VISCOUS."""
+    to ROW_TAU and store V0 times its work over the step that just ended in ROW_VISCOUS."""
     s = ROW_STRIDE
     for i in range(LANES):
         g = _row9(b, i, ROW_GRAD)
@@ -531,14 +604,6 @@ def _viscous_pass(
         b[cb + 3 * s] = c01_
         b[cb + 4 * s] = c12_
         b[cb + 5 * s] = c02_
-        if series:
-            q = SERIES_ROW_SUM * s + i
-            h00 += p[q]
-            h11 += p[q + s]
-            h22 += p[q + 2 * s]
-            h01 += p[q + 3 * s]
-            h12 += p[q + 4 * s]
-            h02 += p[q + 5 * s]
         # push forward: tau_v = dev(F h F^T)
         m00 = f00 * h00 + f01 * h01 + f02 * h02
         m01 = f00 * h01 + f01 * h11 + f02 * h12
@@ -752,10 +817,10 @@ def element_forces(
         if visc:
             if power_law:
                 _power_law_decay(b, flow_exponent, dt_over_tau)
-            p = series_state[blk * SERIES_BLOCK : (blk + 1) * SERIES_BLOCK] if series else b
             if series:
+                p = series_state[blk * SERIES_BLOCK : (blk + 1) * SERIES_BLOCK]
                 _series_pass(b, p, g2, e2, eh2, g3, e3, eh3)
-            _viscous_pass(b, g_relax, decay, half_decay, power_law, p, series)
+            _viscous_pass(b, g_relax, decay, half_decay, power_law)
         _force_pass(b)
         for e in range(first, min(first + LANES, ne)):
             i = e - first
@@ -766,6 +831,8 @@ def element_forces(
             e_hg += b[ROW_HOURGLASS * s + i]
             if visc:
                 w_visc += b[ROW_VISCOUS * s + i]
+            if series:
+                w_visc += series_state[blk * SERIES_BLOCK + SERIES_ROW_WORK * s + i]
             for a in range(8):
                 n = conn[e, a]
                 for k in range(3):
