@@ -845,7 +845,7 @@ SKIN_LAW_FREE: dict[str, EffectParameter] = {
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
 instantaneous Poisson ratio 0.21..0.45 (around their identification on seed Table 5: 0.99,
 0.33), the Prony series' second and third moduli 0.5..50 and 0.1..10 MPa (its 0.7 and 10 ms
-branches)."""
+branches; identified with the ground plate on seed Table 5: 6.4 and 0.55 MPa)."""
 SKIN_LAW_BOUNDS_U = {"skin_flow_exponent": (-1.0, 2.0)}
 
 
