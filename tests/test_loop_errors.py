@@ -63,3 +63,6 @@ def test_the_report_says_when_the_velocity_change_is_left_unexplained() -> None:
     left = velocity_change_note({"delta_v_pct": 9.1}, {"delta_v_pct": 8.7})
     assert "8.7 %" in left and "9.1 % before" in left and "dissipation" in left
     assert velocity_change_note({"delta_v_pct": None}, {"delta_v_pct": None}) == ""  # scalars
+    # the sphere's stiffness x 0.8 read as a viscoelastic change (the independent study)
+    brought = velocity_change_note({"delta_v_pct": 0.25}, {"delta_v_pct": 2.79})
+    assert "2.8 %" in brought and "0.2 %" in brought and "data do not show" in brought

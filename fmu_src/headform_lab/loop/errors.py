@@ -78,10 +78,19 @@ reference (under 0.5 %) in the independent study."""
 
 
 def velocity_change_note(before: dict[str, float | None], after: dict[str, float | None]) -> str:
-    """The report's sentence on the set's velocity-change error after (empty if explained)."""
+    """The report's sentence on the set's velocity-change error after the decision: empty when
+    it is within :data:`VELOCITY_CHANGE_FINDING_PCT`; else whether the data carry a change of
+    the dissipation the decision leaves, or the decision brings in one the data do not have."""
     b, a = before.get("delta_v_pct"), after.get("delta_v_pct")
-    if a is None or a <= VELOCITY_CHANGE_FINDING_PCT:
+    if a is None or b is None or a <= VELOCITY_CHANGE_FINDING_PCT:
         return ""
+    if a > b + VELOCITY_CHANGE_FINDING_PCT:
+        return (
+            f"the decision's prediction misses the velocity change over the pulse by {a:.1f} % "
+            f"on average where the base model missed it by {b:.1f} %: the claimed effect "
+            "matches the pulse's shape but changes a dissipation (a rebound) the data do not "
+            "show; a claim to doubt"
+        )
     return (
         f"the velocity change over the pulse still differs by {a:.1f} % on average after the "
         f"decision ({b:.1f} % before): the data carry a change of the impact's dissipation (its "
