@@ -451,6 +451,58 @@ def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) ->
 
 
 @nb.njit(cache=True, inline="always")
+def _isochoric_cauchy_green(g: tuple, j23: float) -> tuple:
+    """Cbar = J^-2/3 F^T F of F (row-major) and j23 = J^-2/3: 00 11 22 01 12 02."""
+    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+    return (
+        j23 * (f00 * f00 + f10 * f10 + f20 * f20),
+        j23 * (f01 * f01 + f11 * f11 + f21 * f21),
+        j23 * (f02 * f02 + f12 * f12 + f22 * f22),
+        j23 * (f00 * f01 + f10 * f11 + f20 * f21),
+        j23 * (f01 * f02 + f11 * f12 + f21 * f22),
+        j23 * (f00 * f02 + f10 * f12 + f20 * f22),
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def _add_pushed_forward(
+    b: np.ndarray, i: int, g: tuple, h00: float, h11: float, h22: float, h01: float, h12: float,
+    h02: float,
+) -> tuple:
+    """A branch's Kirchhoff stress dev(F h F^T) of its overstress h, added to lane i's ROW_TAU;
+    returns it (00 11 22 01 12 02)."""
+    s = ROW_STRIDE
+    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
+    m00 = f00 * h00 + f01 * h01 + f02 * h02
+    m01 = f00 * h01 + f01 * h11 + f02 * h12
+    m02 = f00 * h02 + f01 * h12 + f02 * h22
+    m10 = f10 * h00 + f11 * h01 + f12 * h02
+    m11 = f10 * h01 + f11 * h11 + f12 * h12
+    m12 = f10 * h02 + f11 * h12 + f12 * h22
+    m20 = f20 * h00 + f21 * h01 + f22 * h02
+    m21 = f20 * h01 + f21 * h11 + f22 * h12
+    m22 = f20 * h02 + f21 * h12 + f22 * h22
+    v00 = m00 * f00 + m01 * f01 + m02 * f02
+    v11 = m10 * f10 + m11 * f11 + m12 * f12
+    v22 = m20 * f20 + m21 * f21 + m22 * f22
+    v01 = m00 * f10 + m01 * f11 + m02 * f12
+    v12 = m10 * f20 + m11 * f21 + m12 * f22
+    v02 = m00 * f20 + m01 * f21 + m02 * f22
+    tr = (v00 + v11 + v22) / 3.0
+    v00 -= tr
+    v11 -= tr
+    v22 -= tr
+    t = ROW_TAU * s + i
+    b[t] += v00
+    b[t + s] += v11
+    b[t + 2 * s] += v22
+    b[t + 3 * s] += v01
+    b[t + 4 * s] += v12
+    b[t + 5 * s] += v02
+    return v00, v11, v22, v01, v12, v02
+
+
+@nb.njit(cache=True, inline="always")
 def _series_update(
     b: np.ndarray, p: np.ndarray, i: int, k: int, c_k: float, g2: float, e2: float, eh2: float,
     g3: float, e3: float, eh3: float,
@@ -499,46 +551,14 @@ def _series_pass(
         v0 = b[ROW_VOL0 * s + i] * (1.0 if ok else 0.0)
         y = b[ROW_CUBE_ROOT * s + i]
         j23 = y * y
-        c = (
-            j23 * (f00 * f00 + f10 * f10 + f20 * f20),
-            j23 * (f01 * f01 + f11 * f11 + f21 * f21),
-            j23 * (f02 * f02 + f12 * f12 + f22 * f22),
-            j23 * (f00 * f01 + f10 * f11 + f20 * f21),
-            j23 * (f01 * f02 + f11 * f12 + f21 * f22),
-            j23 * (f00 * f02 + f10 * f12 + f20 * f22),
-        )
+        c = _isochoric_cauchy_green(g, j23)
         h00 = _series_update(b, p, i, 0, c[0], g2, e2, eh2, g3, e3, eh3)
         h11 = _series_update(b, p, i, 1, c[1], g2, e2, eh2, g3, e3, eh3)
         h22 = _series_update(b, p, i, 2, c[2], g2, e2, eh2, g3, e3, eh3)
         h01 = _series_update(b, p, i, 3, c[3], g2, e2, eh2, g3, e3, eh3)
         h12 = _series_update(b, p, i, 4, c[4], g2, e2, eh2, g3, e3, eh3)
         h02 = _series_update(b, p, i, 5, c[5], g2, e2, eh2, g3, e3, eh3)
-        m00 = f00 * h00 + f01 * h01 + f02 * h02
-        m01 = f00 * h01 + f01 * h11 + f02 * h12
-        m02 = f00 * h02 + f01 * h12 + f02 * h22
-        m10 = f10 * h00 + f11 * h01 + f12 * h02
-        m11 = f10 * h01 + f11 * h11 + f12 * h12
-        m12 = f10 * h02 + f11 * h12 + f12 * h22
-        m20 = f20 * h00 + f21 * h01 + f22 * h02
-        m21 = f20 * h01 + f21 * h11 + f22 * h12
-        m22 = f20 * h02 + f21 * h12 + f22 * h22
-        v00 = m00 * f00 + m01 * f01 + m02 * f02
-        v11 = m10 * f10 + m11 * f11 + m12 * f12
-        v22 = m20 * f20 + m21 * f21 + m22 * f22
-        v01 = m00 * f10 + m01 * f11 + m02 * f12
-        v12 = m10 * f20 + m11 * f21 + m12 * f22
-        v02 = m00 * f20 + m01 * f21 + m02 * f22
-        tr = (v00 + v11 + v22) / 3.0
-        v00 -= tr
-        v11 -= tr
-        v22 -= tr
-        t = ROW_TAU * s + i
-        b[t] += v00
-        b[t + s] += v11
-        b[t + 2 * s] += v22
-        b[t + 3 * s] += v01
-        b[t + 4 * s] += v12
-        b[t + 5 * s] += v02
+        v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
         i00, i01, i02, i10, i11, i12, i20, i21, i22 = inv
         # P = tau F^-T, row-major, and its work against the change of F since the last step
         work = (
@@ -574,12 +594,7 @@ def _viscous_pass(
         # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
         y = b[ROW_CUBE_ROOT * s + i]
         j23 = y * y
-        c00 = j23 * (f00 * f00 + f10 * f10 + f20 * f20)
-        c11 = j23 * (f01 * f01 + f11 * f11 + f21 * f21)
-        c22 = j23 * (f02 * f02 + f12 * f12 + f22 * f22)
-        c01_ = j23 * (f00 * f01 + f10 * f11 + f20 * f21)
-        c12_ = j23 * (f01 * f02 + f11 * f12 + f21 * f22)
-        c02_ = j23 * (f00 * f02 + f10 * f12 + f20 * f22)
+        c00, c11, c22, c01_, c12_, c02_ = _isochoric_cauchy_green(g, j23)
         # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
         e_decay = b[ROW_DECAY * s + i] if power_law else decay
         e_half = b[ROW_HALF_DECAY * s + i] if power_law else half_decay
@@ -605,32 +620,7 @@ def _viscous_pass(
         b[cb + 4 * s] = c12_
         b[cb + 5 * s] = c02_
         # push forward: tau_v = dev(F h F^T)
-        m00 = f00 * h00 + f01 * h01 + f02 * h02
-        m01 = f00 * h01 + f01 * h11 + f02 * h12
-        m02 = f00 * h02 + f01 * h12 + f02 * h22
-        m10 = f10 * h00 + f11 * h01 + f12 * h02
-        m11 = f10 * h01 + f11 * h11 + f12 * h12
-        m12 = f10 * h02 + f11 * h12 + f12 * h22
-        m20 = f20 * h00 + f21 * h01 + f22 * h02
-        m21 = f20 * h01 + f21 * h11 + f22 * h12
-        m22 = f20 * h02 + f21 * h12 + f22 * h22
-        v00 = m00 * f00 + m01 * f01 + m02 * f02
-        v11 = m10 * f10 + m11 * f11 + m12 * f12
-        v22 = m20 * f20 + m21 * f21 + m22 * f22
-        v01 = m00 * f10 + m01 * f11 + m02 * f12
-        v12 = m10 * f20 + m11 * f21 + m12 * f22
-        v02 = m00 * f20 + m01 * f21 + m02 * f22
-        tr = (v00 + v11 + v22) / 3.0
-        v00 -= tr
-        v11 -= tr
-        v22 -= tr
-        t = ROW_TAU * s + i
-        b[t] += v00
-        b[t + s] += v11
-        b[t + 2 * s] += v22
-        b[t + 3 * s] += v01
-        b[t + 4 * s] += v12
-        b[t + 5 * s] += v02
+        v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
         # work of the branch over the step that just ended, trapezoidal in the stress:
         # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
         pv = (
