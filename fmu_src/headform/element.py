@@ -503,6 +503,25 @@ def _add_pushed_forward(
 
 
 @nb.njit(cache=True, inline="always")
+def _first_piola(
+    v00: float, v11: float, v22: float, v01: float, v12: float, v02: float, inv: tuple
+) -> tuple:
+    """P = tau F^-T (row-major) of a symmetric Kirchhoff stress tau and F^-1 (row-major)."""
+    i00, i01, i02, i10, i11, i12, i20, i21, i22 = inv
+    return (
+        v00 * i00 + v01 * i01 + v02 * i02,
+        v00 * i10 + v01 * i11 + v02 * i12,
+        v00 * i20 + v01 * i21 + v02 * i22,
+        v01 * i00 + v11 * i01 + v12 * i02,
+        v01 * i10 + v11 * i11 + v12 * i12,
+        v01 * i20 + v11 * i21 + v12 * i22,
+        v02 * i00 + v12 * i01 + v22 * i02,
+        v02 * i10 + v12 * i11 + v22 * i12,
+        v02 * i20 + v12 * i21 + v22 * i22,
+    )
+
+
+@nb.njit(cache=True, inline="always")
 def _series_update(
     b: np.ndarray, p: np.ndarray, i: int, k: int, c_k: float, g2: float, e2: float, eh2: float,
     g3: float, e3: float, eh3: float,
@@ -559,19 +578,15 @@ def _series_pass(
         h12 = _series_update(b, p, i, 4, c[4], g2, e2, eh2, g3, e3, eh3)
         h02 = _series_update(b, p, i, 5, c[5], g2, e2, eh2, g3, e3, eh3)
         v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
-        i00, i01, i02, i10, i11, i12, i20, i21, i22 = inv
-        # P = tau F^-T, row-major, and its work against the change of F since the last step
+        # P = tau F^-T and its work against the change of F since the last step
+        pv = _first_piola(v00, v11, v22, v01, v12, v02, inv)
         work = (
-            _series_work(b, p, i, 0, v00 * i00 + v01 * i01 + v02 * i02, f00)
-            + _series_work(b, p, i, 1, v00 * i10 + v01 * i11 + v02 * i12, f01)
-            + _series_work(b, p, i, 2, v00 * i20 + v01 * i21 + v02 * i22, f02)
-            + _series_work(b, p, i, 3, v01 * i00 + v11 * i01 + v12 * i02, f10)
-            + _series_work(b, p, i, 4, v01 * i10 + v11 * i11 + v12 * i12, f11)
-            + _series_work(b, p, i, 5, v01 * i20 + v11 * i21 + v12 * i22, f12)
-            + _series_work(b, p, i, 6, v02 * i00 + v12 * i01 + v22 * i02, f20)
-            + _series_work(b, p, i, 7, v02 * i10 + v12 * i11 + v22 * i12, f21)
-            + _series_work(b, p, i, 8, v02 * i20 + v12 * i21 + v22 * i22, f22)
-        )
+            _series_work(b, p, i, 0, pv[0], f00) + _series_work(b, p, i, 1, pv[1], f01)
+            + _series_work(b, p, i, 2, pv[2], f02) + _series_work(b, p, i, 3, pv[3], f10)
+            + _series_work(b, p, i, 4, pv[4], f11) + _series_work(b, p, i, 5, pv[5], f12)
+            + _series_work(b, p, i, 6, pv[6], f20) + _series_work(b, p, i, 7, pv[7], f21)
+            + _series_work(b, p, i, 8, pv[8], f22)
+        )  # fmt: skip
         p[SERIES_ROW_WORK * s + i] = 0.5 * v0 * work
 
 
@@ -589,7 +604,7 @@ def _viscous_pass(
         ok = jac > 0.0
         js = jac if ok else 1.0
         okf = 1.0 if ok else 0.0
-        i00, i01, i02, i10, i11, i12, i20, i21, i22 = _inverse(g, js)
+        inv = _inverse(g, js)
         v0 = b[ROW_VOL0 * s + i] * okf
         # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
         y = b[ROW_CUBE_ROOT * s + i]
@@ -623,17 +638,7 @@ def _viscous_pass(
         v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
         # work of the branch over the step that just ended, trapezoidal in the stress:
         # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
-        pv = (
-            v00 * i00 + v01 * i01 + v02 * i02,
-            v00 * i10 + v01 * i11 + v02 * i12,
-            v00 * i20 + v01 * i21 + v02 * i22,
-            v01 * i00 + v11 * i01 + v12 * i02,
-            v01 * i10 + v11 * i11 + v12 * i12,
-            v01 * i20 + v11 * i21 + v12 * i22,
-            v02 * i00 + v12 * i01 + v22 * i02,
-            v02 * i10 + v12 * i11 + v22 * i12,
-            v02 * i20 + v12 * i21 + v22 * i22,
-        )
+        pv = _first_piola(v00, v11, v22, v01, v12, v02, inv)
         viscous = (
             _branch_work(b, i, 0, pv[0], f00) + _branch_work(b, i, 1, pv[1], f01)
             + _branch_work(b, i, 2, pv[2], f02) + _branch_work(b, i, 3, pv[3], f10)
