@@ -9,19 +9,21 @@ import numpy as np
 import pytest
 
 from headform import integrator as itg
-from headform.contact import plane_contact, rigid_wall, surface_points
+from headform.contact import layer_dampers, plane_contact, rigid_wall, surface_points
 from headform.mesh import build_skin_mesh
 from headform.params import DropConditions, preset
 from headform.solver import Simulation, simulate_drop
 
 K_NODE = 2.0e5  # N/m
+LAYER_TAU = 2e-3  # s: a damper of 400 N s/m per point
 
 
 def contact(
     z: list[float], vel: np.ndarray | None = None, mu: float = 0.4, plate_z: float = 0.0,
-    dt: float = 1e-5, f_tan: np.ndarray | None = None,
+    dt: float = 1e-5, f_tan: np.ndarray | None = None, node_layer: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float, float, float]]:  # fmt: skip
-    """Nodes at heights ``z`` (x = y = 0): (forces, tangential springs, kernel return)."""
+    """Nodes at heights ``z`` (x = y = 0), each a point of stiffness K_NODE: (forces,
+    tangential springs, kernel return); ``node_layer`` receives the nodes' force shares."""
     n = len(z)
     x = np.zeros((n, 3))
     x[:, 2] = z
@@ -32,8 +34,10 @@ def contact(
     nodes = np.repeat(np.arange(n, dtype=np.int64)[:, None], 4, axis=1)
     weights = np.zeros((n, 4))
     weights[:, 0] = 1.0
+    layer = np.zeros((0, 2)) if node_layer is None else node_layer
     out = plane_contact(
-        x, v, nodes, weights, np.zeros(n), np.full(n, K_NODE), mu, plate_z, dt, springs, f
+        x, v, nodes, weights, np.zeros(n), np.full(n, K_NODE), mu, plate_z, dt, springs, f,
+        LAYER_TAU, layer,
     )
     return f, springs, out
 
@@ -104,6 +108,38 @@ def test_frictionless_contact_has_no_tangential_force() -> None:
     assert fx == fy == dissipated == 0.0
     assert np.all(f[0, :2] == 0.0)
     np.testing.assert_array_equal(springs, 0.0)
+
+
+def test_layer_dampers_are_implicit_and_never_pull() -> None:
+    """A surface layer's nodal damper: the pressed points' dampers and normal forces land in
+    ``node_layer``; a pressed node gets d = c (u - v') with v' its velocity after the kick
+    including d (backward Euler, so a damper of any size leaves it at most at rest relative to
+    the plate), a node
+    pulled away is held back by at most its elastic share, and a node not pressed gets none."""
+    c, m, kick = LAYER_TAU * K_NODE, 1e-3, 1e-5
+    layer = np.zeros((3, 2))
+    vel = np.array([[0.0, 0.0, -2.0], [0.0, 0.0, 3.0], [0.0, 0.0, -2.0]])
+    f, _, (fn, *_) = contact([-1e-4, -1e-4, 1e-4], vel, node_layer=layer)
+    np.testing.assert_allclose(layer, [[c, K_NODE * 1e-4], [c, K_NODE * 1e-4], [0, 0]], rtol=1e-14)
+    mass = np.full(3, m)
+    total, power = layer_dampers(vel, f, mass, layer, 0.0, G0, kick, 0.5 * kick)
+    v_pred = -2.0 + kick * (K_NODE * 1e-4 / m - G0)
+    d0 = -c * v_pred / (1.0 + kick * c / m)
+    assert f[0, 2] == pytest.approx(K_NODE * 1e-4 + d0, rel=1e-14)
+    v_after = v_pred + kick * d0 / m
+    assert d0 == pytest.approx(-c * v_after, rel=1e-12)  # the damper sees the end velocity
+    assert f[1, 2] == 0.0  # pulled up at 3 m/s: c v = 1200 N against a 20 N share: no force
+    assert f[2, 2] == 0.0  # above the plate, no share, no damper
+    assert total == pytest.approx(d0 - K_NODE * 1e-4, rel=1e-12)
+    v_t0 = -2.0 + 0.5 * kick * (f[0, 2] / m - G0)
+    v_t1 = 3.0 + 0.5 * kick * (0.0 / m - G0)
+    assert power == pytest.approx(-d0 * v_t0 + K_NODE * 1e-4 * v_t1, rel=1e-12)
+    assert power > 0.0 and np.all(layer == 0.0)  # dissipates; the node arrays are reset
+    # an enormous damper only stops the node, it never throws it back
+    layer[0] = (1e12, 1.0)
+    f = np.zeros((3, 3))
+    layer_dampers(vel, f, mass, layer, 0.0, 0.0, kick, 0.5 * kick)
+    assert -2.0 + kick * f[0, 2] / m == pytest.approx(0.0, abs=1e-8)
 
 
 DT = 1e-5

@@ -15,6 +15,20 @@ The penalty is a compliance in series with the skin: its result depends on ``s``
 not converge cleanly (the peak moves by 2 % between s = 8 and 10). The default is therefore
 :func:`rigid_wall`, a kinematic constraint with nothing to tune (LS-DYNA's planar rigid wall):
 the outer nodes may not pass the plane, and the contact force is what stops them.
+
+Surface layer: the same points may instead carry a physical interface law, a thin layer between
+skin and plate with its own compliance and damping (the way MADYMO's contact characteristics
+work; the seed's MADYMO model needed a 30,000 Ns/m damping coefficient to reach the laboratory's
+HIC). Per unit area it is a Kelvin-Voigt layer: pressure ``p = k_s g + c_s dg/dt`` for a
+penetration ``g > 0``, never tensile (``p >= 0``: the layer pushes, it does not stick), with
+``k_s`` (Pa/m) its stiffness per area (a coating's constrained modulus over its thickness) and
+``c_s`` (Pa s/m) its damping per area. A rigid sphere of radius ``R`` pressed ``d`` into it feels
+``F = pi R k_s d^2`` (a Winkler foundation). Its stiffness is a property of the interface, not a
+numerical penalty: it is fitted or measured, never tuned for convergence. The elastic part acts at
+the faces' Gauss points (:func:`plane_contact`); the dampers of the pressed points (``c_s`` times
+their areas) are lumped at their nodes by the points' weights and integrated implicitly
+(:func:`layer_dampers`), so that no damping, however large, shortens the stable step. A node's
+damper pulls at most as hard as its points push (the node's layer force stays >= 0).
 """
 
 from __future__ import annotations
@@ -23,6 +37,15 @@ import math
 
 import numba as nb
 import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _release_spring(f_tan: np.ndarray, i: int, k: float) -> float:
+    """Zero point ``i``'s tangential spring of stiffness ``k``; return the energy it held."""
+    held = (f_tan[i, 0] ** 2 + f_tan[i, 1] ** 2) / (2.0 * k)
+    f_tan[i, 0] = 0.0
+    f_tan[i, 1] = 0.0
+    return held
 
 
 @nb.njit(cache=True)
@@ -38,9 +61,16 @@ def plane_contact(
     dt: float,
     f_tan: np.ndarray,
     f: np.ndarray,
+    layer_tau: float,
+    node_layer: np.ndarray,
 ) -> tuple[float, float, float, float, float]:
     """Add contact forces of the points (``pt_nodes`` (np, 4), ``pt_weights`` (np, 4), outward
     offsets ``pt_offset`` (np,)) to the nodes' ``f``; update the tangential springs ``f_tan``.
+
+    ``k_point`` is each point's normal stiffness (N/m). With a damped surface layer of damping
+    time ``layer_tau`` = c_s / k_s (s), each pressed point's damper ``layer_tau k`` (N s/m) and
+    its normal force go to its nodes by the point's weights: into ``node_layer`` (n_nodes, 2),
+    columns damping and force, for :func:`layer_dampers`; without one it is empty.
 
     Returns (normal force on the headform N, tangential force x, y on the headform N, stored
     penalty + spring energy J, friction energy dissipated in this step J).
@@ -50,6 +80,7 @@ def plane_contact(
     fy_total = 0.0
     stored = 0.0
     dissipated = 0.0
+    share = node_layer.shape[0] > 0
     for i in range(pt_nodes.shape[0]):
         a = pt_nodes[i, 0]
         b = pt_nodes[i, 1]
@@ -77,10 +108,7 @@ def plane_contact(
         gap = plate_z - z
         k = k_point[i]
         if gap <= 0.0:
-            if f_tan[i, 0] != 0.0 or f_tan[i, 1] != 0.0:
-                dissipated += (f_tan[i, 0] ** 2 + f_tan[i, 1] ** 2) / (2.0 * k)
-                f_tan[i, 0] = 0.0
-                f_tan[i, 1] = 0.0
+            dissipated += _release_spring(f_tan, i, k)
             continue
         fn = k * gap
         vx = wa * v[a, 0] + wb * v[b, 0] + wc * v[c, 0] + wd * v[d, 0]
@@ -102,11 +130,54 @@ def plane_contact(
             f[n, 0] += w * tx
             f[n, 1] += w * ty
             f[n, 2] += w * fn
+            if share:
+                node_layer[n, 0] += w * layer_tau * k
+                node_layer[n, 1] += w * fn
         fn_total += fn
         fx_total += tx
         fy_total += ty
         stored += 0.5 * k * gap * gap + (tx * tx + ty * ty) / (2.0 * k)
     return fn_total, fx_total, fy_total, stored, dissipated
+
+
+@nb.njit(cache=True)
+def layer_dampers(
+    v: np.ndarray,
+    f: np.ndarray,
+    mass: np.ndarray,
+    node_layer: np.ndarray,
+    plate_vz: float,
+    g0: float,
+    kick: float,
+    half: float,
+) -> tuple[float, float]:
+    """Add the surface layer's damping forces to the nodes pressed onto the plate, with the
+    damping of their pressed points and at most their share of the points' elastic force
+    (``node_layer`` from :func:`plane_contact`, reset here to 0).
+
+    Backward Euler in the damper: node n's force ``d = c (u - v')`` with ``v'`` its velocity
+    after the integrator's kick including ``d`` and ``u`` the plate's velocity, so
+    ``d = c (u - v_pred) / (1 + kick c / m)``, stable for any ``c``; ``d >= -share`` (the
+    layer never pulls). Returns (the dampers' force on the headform N, the power they
+    dissipate W, at the nodes' velocities at ``t``: ``v + half f / m``, as the integrator's
+    kinetic energy).
+    """
+    total = 0.0
+    power = 0.0
+    for n in range(node_layer.shape[0]):
+        c = node_layer[n, 0]
+        if c <= 0.0:
+            continue
+        share = node_layer[n, 1]
+        node_layer[n, 0] = 0.0
+        node_layer[n, 1] = 0.0
+        m = mass[n]
+        v_pred = v[n, 2] + kick * (f[n, 2] / m - g0)
+        d = max(c * (plate_vz - v_pred) / (1.0 + kick * c / m), -share)
+        f[n, 2] += d
+        total += d
+        power -= d * (v[n, 2] + half * (f[n, 2] / m - g0) - plate_vz)
+    return total, power
 
 
 @nb.njit(cache=True, inline="always")

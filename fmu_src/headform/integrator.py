@@ -17,7 +17,7 @@ import math
 import numba as nb
 import numpy as np
 
-from headform.contact import plane_contact, rigid_wall
+from headform.contact import layer_dampers, plane_contact, rigid_wall
 from headform.element import element_forces
 from headform.params import G_UNIT_M_PER_S2
 from headform.rigid import quat_rotate_by, quat_to_matrix, rotate, rotate_back, world_omega
@@ -34,7 +34,7 @@ N_HIST = 25
 A_VISC, A_FRIC, A_PLATE, A_FIRST, A_E0, A_JMIN, A_STATUS = 0, 1, 2, 3, 4, 5, 6
 A_SUP_U, A_SUP_V, A_SUP_DISS = 7, 8, 9
 A_FN_PREV, A_ZP_PREV = 10, 11
-A_WALL_DISS, A_WALL_P_PREV = 12, 13
+A_CONTACT_DISS, A_WALL_P_PREV = 12, 13  # energy lost at the wall's landings or in a layer
 N_ACC = 14
 
 # slots of the rigid-body parameter array
@@ -61,6 +61,7 @@ def run_steps(
     k_contact: np.ndarray,
     f_tan: np.ndarray,
     wall_nodes: np.ndarray,
+    node_layer: np.ndarray,
     conn: np.ndarray,
     elem: np.ndarray,
     series_state: np.ndarray,
@@ -83,9 +84,11 @@ def run_steps(
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
     ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m, G2, dt/tau2, G3,
-    dt/tau3); ``series_state`` the Prony series' second and third branches (empty if none).
-    ``rb_param`` = (mass, g, dt, support k, c, mass). Contact is the penalty of the points
-    ``pt_nodes`` and the kinematic rigid wall of ``wall_nodes`` (one of the two is empty).
+    dt/tau3, surface layer damping time c_s / k_s); ``series_state`` the Prony series' second
+    and third branches (empty if none).
+    ``rb_param`` = (mass, g, dt, support k, c, mass). Contact is the penalty or surface layer of
+    the points ``pt_nodes`` (stiffnesses ``k_contact``; a layer's nodal dampers ``node_layer``,
+    empty without) or the kinematic rigid wall of ``wall_nodes`` (one of the two is empty).
     Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
     ``acc[A_STATUS]`` set to 1 or 2).
@@ -101,6 +104,7 @@ def run_steps(
     dt_over_tau2 = material[8]
     g3 = material[9]
     dt_over_tau3 = material[10]
+    layer_tau = material[11]
     decay = math.exp(-dt_over_tau)
     half_decay = math.exp(-0.5 * dt_over_tau)
     m_rb = rb_param[R_MASS]
@@ -152,10 +156,17 @@ def run_steps(
             acc[A_STATUS] = 1.0
             return step
         fn, fx, fy, e_cont, d_fric = plane_contact(
-            x, v, pt_nodes, pt_weights, pt_offset, k_contact, mu, plate_z, dt, f_tan, f
+            x, v, pt_nodes, pt_weights, pt_offset, k_contact, mu, plate_z, dt, f_tan, f,
+            layer_tau, node_layer,
         )
         half = 0.0 if first else 0.5 * dt
         kick = 0.5 * dt if first else dt
+        if node_layer.shape[0] > 0:
+            f_damp, p_damp = layer_dampers(
+                v, f, mass, node_layer, plate_vz + acc[A_SUP_V], g0, kick, half
+            )
+            fn += f_damp
+            acc[A_CONTACT_DISS] += p_damp * dt
         if wall_nodes.shape[0] > 0:
             # the plane at t_{k+1} without the contact force (a supported plate then recoils)
             z_free = plate_z_ref + plate_vz * (t + dt - t_ref)
@@ -172,7 +183,7 @@ def run_steps(
             p_loss = fn * plate_vz - p_normal - p_tan - p_slip
             if first:
                 acc[A_WALL_P_PREV] = p_loss
-            acc[A_WALL_DISS] += 0.5 * (acc[A_WALL_P_PREV] + p_loss) * dt
+            acc[A_CONTACT_DISS] += 0.5 * (acc[A_WALL_P_PREV] + p_loss) * dt
             acc[A_WALL_P_PREV] = p_loss
             d_fric = p_slip * dt
         # rigid body: force and torque of the slaved nodes, plus gravity
@@ -294,14 +305,14 @@ def run_steps(
                 acc[A_SUP_DISS] += sup_c * acc[A_SUP_V] ** 2 * dt
         total = (
             kin + w_el + e_hg + e_cont + e_sup + acc[A_VISC] + acc[A_FRIC] + acc[A_SUP_DISS]
-            + acc[A_WALL_DISS] - ext
+            + acc[A_CONTACT_DISS] - ext
         )  # fmt: skip
         if first:
             acc[A_E0] = total
         hist[k, H_KIN] = kin
         hist[k, H_INT] = w_el
         hist[k, H_HG] = e_hg
-        hist[k, H_CONT] = e_cont + acc[A_WALL_DISS]
+        hist[k, H_CONT] = e_cont + acc[A_CONTACT_DISS]
         hist[k, H_VISC] = acc[A_VISC]
         hist[k, H_FRIC] = acc[A_FRIC]
         hist[k, H_EXT] = ext

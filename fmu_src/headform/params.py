@@ -48,6 +48,9 @@ OFFSET_PER_CORE_DIAMETER = 0.25
 
 PENALTY_FACTOR_MIN = 0.1
 """Smallest penalty factor (contact_stiffness_factor > 0); 0 selects the kinematic rigid wall."""
+SURFACE_LAYER_STIFFNESS_MIN_PA_PER_M = 1e8
+"""Softest surface layer (surface_layer_stiffness_pa_per_m > 0): a 1 mm coating of 0.1 MPa
+constrained modulus; softer layers would carry the impact instead of the skin."""
 RANGES: dict[str, tuple[float, float]] = {
     # HeadformParams
     "mass_kg": (1.0, 20.0),
@@ -84,6 +87,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "mesh_pole_grading": (0.0, 0.5),
     "hourglass_coefficient": (0.0, 0.5),
     "contact_stiffness_factor": (0.0, 100.0),
+    "surface_layer_stiffness_pa_per_m": (0.0, 1e13),
+    "surface_layer_damping_pa_s_per_m": (0.0, 1e9),
     "support_stiffness_n_per_m": (0.0, 1e9),
     "support_mass_kg": (0.01, 1e4),
     "support_damping_n_s_per_m": (0.0, 1e6),
@@ -101,8 +106,10 @@ declares it as min/max. The coupled rules are checked on top of it by ``validate
 diameter_m - core_diameter_m in SKIN_DIAMETER_EXCESS_M, |offsets| <= OFFSET_PER_CORE_DIAMETER x
 core_diameter_m, the inertia triangle rule, skin_bulk_modulus_pa >= 2 x shear modulus, Drucker
 stability of (skin_c10_pa, skin_c01_pa), mesh_divisions 0 or an even 4..60, mesh_side_rows
-at most half the divisions, and
-contact_stiffness_factor 0 or at least PENALTY_FACTOR_MIN."""
+at most half the divisions,
+contact_stiffness_factor 0 or at least PENALTY_FACTOR_MIN, surface_layer_stiffness_pa_per_m 0
+or at least SURFACE_LAYER_STIFFNESS_MIN_PA_PER_M, and a surface layer (or its damping) only with
+contact_stiffness_factor 0."""
 
 
 class InvalidParameterError(ValueError):
@@ -171,6 +178,12 @@ class HeadformParams:
     contact_stiffness_factor: float = 0.0
     """0 = the kinematic rigid wall (the default, nothing to tune); > 0 = a penalty contact of
     this many times a skin layer's confined column stiffness (headform.contact)."""
+    surface_layer_stiffness_pa_per_m: float = 0.0
+    """Stiffness per unit area of a surface layer between skin and plate (Pa/m: a coating's
+    constrained modulus over its thickness), an interface law with its own damping in place of
+    the rigid wall (headform.contact); 0 = no layer (the default)."""
+    surface_layer_damping_pa_s_per_m: float = 0.0
+    """The surface layer's damping per unit area (Pa s/m); needs a layer stiffness."""
     support_stiffness_n_per_m: float = 0.0
     """Spring under the plate (N/m); 0 means a rigid support (the default, the seed's set-up)."""
     support_mass_kg: float = 5.0
@@ -261,7 +274,32 @@ class HeadformParams:
                 f"0 (rigid wall) or a penalty factor in [{PENALTY_FACTOR_MIN:g}, "
                 f"{RANGES['contact_stiffness_factor'][1]:g}]",
             )
+        self._validate_surface_layer()
         return self
+
+    def _validate_surface_layer(self) -> None:
+        k_s = self.surface_layer_stiffness_pa_per_m
+        _check_table("surface_layer_stiffness_pa_per_m", k_s)
+        _check_table("surface_layer_damping_pa_s_per_m", self.surface_layer_damping_pa_s_per_m)
+        if 0.0 < k_s < SURFACE_LAYER_STIFFNESS_MIN_PA_PER_M:
+            raise InvalidParameterError(
+                "surface_layer_stiffness_pa_per_m",
+                k_s,
+                f"0 (no layer) or [{SURFACE_LAYER_STIFFNESS_MIN_PA_PER_M:g}, "
+                f"{RANGES['surface_layer_stiffness_pa_per_m'][1]:g}]",
+            )
+        if k_s == 0.0 and self.surface_layer_damping_pa_s_per_m > 0.0:
+            raise InvalidParameterError(
+                "surface_layer_damping_pa_s_per_m",
+                self.surface_layer_damping_pa_s_per_m,
+                "0 without a surface layer (surface_layer_stiffness_pa_per_m > 0)",
+            )
+        if k_s > 0.0 and self.contact_stiffness_factor > 0.0:
+            raise InvalidParameterError(
+                "contact_stiffness_factor",
+                self.contact_stiffness_factor,
+                "0 with a surface layer (the layer is the contact)",
+            )
 
     @property
     def skin_shear_modulus_pa(self) -> float:

@@ -69,8 +69,9 @@ def stable_time_step_s(
 ) -> float:
     """Fixed explicit step: safety * 2 / omega_max, where omega_max^2 = (2 c / L_min)^2 (the
     element transit time L_min / c with the instantaneous modulus, ``length_m`` =
-    :func:`smallest_element_length_m`) plus the largest k / m of a node's penalty contact springs
-    (``node_contact_omega2``, 0 for the kinematic wall)."""
+    :func:`smallest_element_length_m`) plus the largest k / m of a node's penalty or surface
+    layer springs (``node_contact_omega2``, 0 for the kinematic wall; a layer's dampers are
+    implicit and need nothing)."""
     c = dilatational_wave_speed_m_per_s(
         params.skin_c10_pa + 0.5 * (params.skin_relaxation_modulus_pa
                                     + params.skin_relaxation_modulus_2_pa
@@ -236,22 +237,28 @@ class Simulation:
         mass = np.zeros(mesh.n_nodes)
         np.add.at(mass, mesh.hexes.ravel(), np.repeat(p.skin_density_kg_per_m3 * vol0 / 8.0, 8))
 
-        # contact: the kinematic rigid wall at the outer nodes (factor 0, the default), or a
-        # penalty per unit area of a skin column of half the skin thickness (one layer of the
-        # seed's mesh) at the 2 x 2 points of every outer face, the same at every mesh level
-        layer_h = 0.5 * (0.5 * p.diameter_m - core_r)
+        # contact: the kinematic rigid wall at the outer nodes (factor 0, the default), or at
+        # the 2 x 2 points of every outer face a surface layer (its stiffness and damping per
+        # area) or a penalty per unit area of a skin column of half the skin thickness (one
+        # layer of the seed's mesh), the same at every mesh level
         shear = p.skin_shear_modulus_pa
         outer = mesh.outer_nodes
-        penalty = p.contact_stiffness_factor > 0.0
-        pt_nodes, pt_weights, pt_offset, areas = (a if penalty else a[:0] for a in geometry.surface)
-        k_contact = (
-            p.contact_stiffness_factor * (p.skin_bulk_modulus_pa + 4.0 / 3.0 * shear) * areas
-        ) / layer_h
+        k_per_area = p.surface_layer_stiffness_pa_per_m
+        if p.contact_stiffness_factor > 0.0:
+            layer_h = 0.5 * (0.5 * p.diameter_m - core_r)
+            k_per_area = p.contact_stiffness_factor * (
+                p.skin_bulk_modulus_pa + 4.0 / 3.0 * shear
+            ) / layer_h
+        points = k_per_area > 0.0
+        pt_nodes, pt_weights, pt_offset, areas = (a if points else a[:0] for a in geometry.surface)
+        k_contact = k_per_area * areas
         node_k = np.zeros(mesh.n_nodes)
         np.add.at(node_k, pt_nodes.ravel(), (pt_weights * k_contact[:, None]).ravel())
         self.dt_s = stable_time_step_s(
             p, geometry.length_m, time_step_scale, float((node_k / mass).max())
         )
+        damped_layer = p.surface_layer_damping_pa_s_per_m > 0.0
+        layer_tau = p.surface_layer_damping_pa_s_per_m / k_per_area if damped_layer else 0.0
         k_max = 0.25 * p.support_mass_kg / self.dt_s**2
         if p.support_stiffness_n_per_m > k_max:
             raise InvalidParameterError(
@@ -284,6 +291,7 @@ class Simulation:
             "v": np.ascontiguousarray(v),
             "f": np.zeros_like(x),
             "f_tan": np.zeros((pt_nodes.shape[0], 2)),
+            "node_layer": np.zeros((mesh.n_nodes if damped_layer else 0, 2)),
             "elem": with_hourglass_stiffness(
                 geometry.elem, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
             ),
@@ -309,7 +317,7 @@ class Simulation:
             "pt_weights": pt_weights,
             "pt_offset": pt_offset,
             "k_contact": k_contact,
-            "wall_nodes": np.asarray(outer[:0] if penalty else outer, dtype=np.int64),
+            "wall_nodes": np.asarray(outer[:0] if points else outer, dtype=np.int64),
             "conn": mesh.hexes,
             "material": np.array(
                 [
@@ -324,6 +332,7 @@ class Simulation:
                     self.dt_s / p.skin_relaxation_time_2_s,
                     p.skin_relaxation_modulus_3_pa,
                     self.dt_s / p.skin_relaxation_time_3_s,
+                    layer_tau,
                 ]
             ),  # fmt: skip
             "rb_inertia": rb.inertia_body_kg_m2,
@@ -373,7 +382,7 @@ class Simulation:
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
             c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], c["conn"], a["elem"], a["series"], c["material"],
+            c["wall_nodes"], a["node_layer"], c["conn"], a["elem"], a["series"], c["material"],
             a["rb_pos"], a["rb_vel"], a["rb_q"],
             a["rb_mom"], c["rb_inertia"], c["rb_inv_inertia"], c["rb_param"], c["accel_r"],
             c["centre_r"], a["acc"], a["hist"], *self._scratch,

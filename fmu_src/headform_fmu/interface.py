@@ -410,6 +410,11 @@ VARIABLES: tuple[Variable, ...] = (
        "Shear modulus of the skin's third viscoelastic branch (linear Prony); 0 = none"),
     _p("skin_relaxation_time_3_s", "s", _HF.skin_relaxation_time_3_s,
        "Relaxation time of the skin's third viscoelastic branch"),
+    _p("surface_layer_stiffness_pa_per_m", "Pa/m", _HF.surface_layer_stiffness_pa_per_m,
+       "Surface layer between skin and plate: stiffness per unit area of its Kelvin-Voigt "
+       "interface law, in place of the rigid wall; 0 = none (needs contact_stiffness_factor 0)"),
+    _p("surface_layer_damping_pa_s_per_m", "Pa.s/m", _HF.surface_layer_damping_pa_s_per_m,
+       "Surface layer's damping per unit area (the layer pushes, never pulls); 0 = none"),
 )
 """Every variable, in value-reference order."""
 
