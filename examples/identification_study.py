@@ -35,6 +35,8 @@ CANDIDATES: tuple[tuple[str, bool], ...] = (
     ("mooney_rivlin_power_law_flow", True),
     ("compressible_mooney_rivlin_prony", True),
     ("mooney_rivlin_prony_series", True),
+    ("mooney_rivlin_surface_layer", True),
+    ("mooney_rivlin_prony_surface_layer", True),
 )
 """(skin law, with the ground-plate set-up effect on the hand-release drops) of every candidate."""
 
@@ -51,9 +53,10 @@ def markdown(study: dict[str, object]) -> str:
         "# Identification of the skin law on seed Table 5 (adult)",
         "",
         "% error of peak / HIC36 against the laboratory. *Cross-validated*: each drop predicted "
-        "by the candidate fitted on the other three. *376 only*: (G1, tau) fitted on the 376 mm "
-        "drop alone, the law's other constants from the fold without 500 mm; the other drops "
-        "predicted on the rigid plate. Bounds: every fold and the 376-only 500 mm prediction "
+        "by the candidate fitted on the other three. *376 only*: the law's two rate constants "
+        "(G1, tau; the layer's k_s, c_s on the elastic skin) fitted on the 376 mm drop alone, "
+        "the law's other constants from the fold without 500 mm; the other drops predicted on "
+        "the rigid plate. Bounds: every fold and the 376-only 500 mm prediction "
         f"within {PEAK_BOUND_PCT:g} % peak and {HIC_BOUND_PCT:g} % HIC36.",
         "",
         f"| candidate | constants | protocol | {heights} | meets |",

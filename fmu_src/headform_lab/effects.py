@@ -840,6 +840,10 @@ SKIN_LAW_FREE: dict[str, EffectParameter] = {
                                                     math.log(10.0), log=True),
     "skin_relaxation_modulus_3_pa": EffectParameter("skin_relaxation_modulus_3_pa", 1.0e6,
                                                     math.log(10.0), log=True),
+    "surface_layer_stiffness_pa_per_m": EffectParameter("surface_layer_stiffness_pa_per_m",
+                                                        3.0e10, math.log(10.0), log=True),
+    "surface_layer_damping_pa_s_per_m": EffectParameter("surface_layer_damping_pa_s_per_m",
+                                                        1.0e6, math.log(10.0), log=True),
 }
 """The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and

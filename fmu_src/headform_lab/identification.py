@@ -16,9 +16,11 @@ For each candidate (``python -m headform_lab.identification`` or ``headform vali
 2. leave-one-height-out cross-validation: the same fit on three drops, the fourth predicted
    (set-up constants from the training drops of that set-up);
 3. the jackknife standard error of every constant from the four folds;
-4. the 376-mm-only calibration: (G1, tau) fitted on the certification drop alone, the law's other
-   constants fixed at the fold that left the 500 mm drop out, so that the 500 mm drop (the other
-   string-rig drop, rigid plate) is a true prediction.
+4. the 376-mm-only calibration: the law's two rate constants (``SkinLaw.certification_constants``:
+   G1 and tau; a surface layer's stiffness and damping on an elastic skin) fitted on the
+   certification drop alone, the law's other constants fixed at the fold that left the 500 mm
+   drop out, so that the 500 mm drop (the other string-rig drop, rigid plate) is a true
+   prediction.
 
 Every fit starts from the law's declared start values, never from another fit's result.
 """
@@ -73,6 +75,12 @@ class SkinLaw:
     description: str
     constants: tuple[Constant, ...]
     to_params: Callable[[dict[str, float]], dict[str, float]]
+    certification_constants: tuple[str, ...] = (
+        "skin_relaxation_modulus_pa",
+        "skin_relaxation_time_s",
+    )
+    """The rate constants the 376-mm-only calibration refits (two, as the drop gives two
+    targets); the law's others are held at the fold without 500 mm."""
 
     def params(self, values: dict[str, float], **overrides: object) -> dict[str, object]:
         """The HeadformParams overrides of ``values`` (a value per constant) and ``overrides``."""
@@ -127,6 +135,26 @@ def _series(values: dict[str, float]) -> dict[str, float]:
     }
 
 
+K_LAYER = Constant("surface_layer_stiffness_pa_per_m", "Pa/m", 3.0e10, 1.0e9, 1.0e12)
+C_LAYER = Constant("surface_layer_damping_pa_s_per_m", "Pa.s/m", 3.0e6, 1.0e4, 1.0e8)
+"""The surface layer's stiffness (1e12 Pa/m is within 1.5 % of the rigid wall) and damping per
+area (the seed's MADYMO contact damping of 30,000 N s/m over a 376 mm contact of about 3e-3 m^2
+is 1e7 Pa s/m)."""
+
+
+def _layer(values: dict[str, float]) -> dict[str, float]:
+    """The surface layer of ``values`` with an elastic skin (no relaxation branch)."""
+    return {
+        "skin_relaxation_modulus_pa": 0.0,
+        "surface_layer_stiffness_pa_per_m": values["surface_layer_stiffness_pa_per_m"],
+        "surface_layer_damping_pa_s_per_m": values["surface_layer_damping_pa_s_per_m"],
+    }
+
+
+def _prony_layer(values: dict[str, float]) -> dict[str, float]:
+    return {**_layer(values), **_prony(values)}
+
+
 def _compressible(values: dict[str, float]) -> dict[str, float]:
     """Mooney-Rivlin with the seed's C01/C10 ratio scaled by ``shear_scale`` and the bulk modulus
     from the Poisson ratio of the instantaneous shear modulus 2 (C10 + C01) + G1."""
@@ -167,6 +195,22 @@ LAWS: dict[str, SkinLaw] = {
             "relaxation times 0.05 / 0.7 / 10 ms, their three shear moduli fitted",
             (G1, G2, G3),
             _series,
+        ),
+        SkinLaw(
+            "mooney_rivlin_surface_layer",
+            "the seed's hyperelastic Mooney-Rivlin skin (no relaxation branch) on a surface "
+            "layer with its own stiffness and damping (k_s, c_s; the seed's MADYMO model: the "
+            "hyperelastic skin and one damping coefficient)",
+            (K_LAYER, C_LAYER),
+            _layer,
+            (K_LAYER.name, C_LAYER.name),
+        ),
+        SkinLaw(
+            "mooney_rivlin_prony_surface_layer",
+            "the seed's Mooney-Rivlin + one linear Prony branch (G1, tau) on a surface layer "
+            "(k_s, c_s)",
+            (G1, TAU, K_LAYER, C_LAYER),
+            _prony_layer,
         ),
     )
 }
@@ -333,11 +377,11 @@ def jackknife_standard_errors(folds: list[dict[str, object]]) -> dict[str, float
 def certification_only(
     name: str, fixed: dict[str, float], **overrides: object
 ) -> dict[str, object]:
-    """(G1, tau) fitted on the 376 mm drop alone with the law's other constants in ``fixed``;
-    the other drops predicted on the rigid plate."""
+    """The law's certification constants (G1, tau for most) fitted on the 376 mm drop alone
+    with its other constants in ``fixed``; the other drops predicted on the rigid plate."""
     skin = law(name)
     drops = lab_drops()
-    others = {c.name for c in skin.constants} - {G1.name, TAU.name}
+    others = {c.name for c in skin.constants} - set(skin.certification_constants)
     keep = {k: v for k, v in fixed.items() if k in others}
     cert = [d for d in drops if abs(d.drop_height_m - 0.376) < 1e-9]
     f = fit(skin, cert, None, keep, **overrides)
