@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from headform.params import G_UNIT_M_PER_S2, MODEL_VERSION
+from headform.params import MODEL_VERSION
 from headform_lab.effects import Effect, effect, setup_label
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Case, Problem, ScalarDataset, noise_groups, scalar_metrics
 from headform_lab.loop.errors import (
+    delta_v_m_per_s,
     scalar_errors,
     series_errors,
     set_errors,
@@ -87,6 +88,7 @@ def build_result(
         _test_entry(problem, data, i, (null, after_cand), (before[i], after[i]))
         for i in range(len(cases))
     ]
+    set_before, set_after = set_errors(before), set_errors(after)
     report = {
         "model_version": MODEL_VERSION,
         "base_mismatch": base_mismatch(per_test),
@@ -98,9 +100,9 @@ def build_result(
         "effects_ranked": ranked_report,
         "recalibration": _recalibration_entry(sel, errors, cases),
         "joint_effects_ranked": joint_report,
-        "error_before": set_errors(before),
-        "error_after": set_errors(after),
-        "velocity_change_note": velocity_change_note(set_errors(before), set_errors(after)),
+        "error_before": set_before,
+        "error_after": set_after,
+        "velocity_change_note": velocity_change_note(set_before, set_after),
         "per_test": per_test,
         "data": _data_entry(problem, data),
         "statistics": _statistics(problem, sel, config),
@@ -340,10 +342,8 @@ def signatures(problem: Problem, cand: Candidate, outputs: list[np.ndarray]) -> 
         lo, hi = c.window_s
         pulse = (t >= lo) & (t <= hi)
         tail = t > hi
-        meas_ar = np.sqrt(np.sum(c.measured_g**2, axis=1))
-        model_ar = np.sqrt(np.sum(y**2, axis=1))
-        dv_meas = G_UNIT_M_PER_S2 * np.trapezoid(meas_ar[pulse], t[pulse])
-        dv_model = G_UNIT_M_PER_S2 * np.trapezoid(model_ar[pulse], t[pulse])
+        dv_meas = delta_v_m_per_s(c, c.measured_g)
+        dv_model = delta_v_m_per_s(c, y)
         lateral_meas = np.sqrt(np.sum(c.measured_g[pulse, :2] ** 2, axis=1))
         lateral_model = np.sqrt(np.sum(y[pulse, :2] ** 2, axis=1))
         spec = np.abs(np.fft.rfft(r - r.mean(axis=0), axis=0)) ** 2
