@@ -46,6 +46,23 @@ def test_drop_rejects_bad_input_with_a_named_parameter(capsys):
     assert "drop_height_m" in capsys.readouterr().err
 
 
+def test_drop_sets_any_scalar_parameter_by_name(tmp_path, capsys):
+    """``--set NAME=VALUE`` reaches every scalar parameter (here the surface layer's), the same
+    as the solver's; an unknown name, a non-number or a bad value is an error naming it."""
+    out = tmp_path / "layer.json"
+    layer = {"surface_layer_stiffness_pa_per_m": 1e10, "surface_layer_damping_pa_s_per_m": 1e6}
+    argv = ["drop", "--json", str(out)] + [f"--set={k}={v:g}" for k, v in layer.items()]
+    assert main(argv) == 0
+    direct = simulate_drop(preset("adult", **layer))
+    assert json.loads(out.read_text())["peak_g"] == pytest.approx(direct.peak_g, rel=1e-12)
+    assert direct.peak_g < simulate_drop(preset("adult")).peak_g  # the layer is in the run
+    for bad, name in (("surface_layer_stiffnes=1e10", "surface_layer_stiffnes"),
+                      ("mesh_divisions=ten", "mesh_divisions"),
+                      ("surface_layer_damping_pa_s_per_m=1e6", "surface_layer_damping_pa_s_per_m")):
+        assert main(["drop", "--set", bad]) == 2
+        assert name in capsys.readouterr().err
+
+
 def test_certify_passes_both_corridors(tmp_path, capsys):
     out = tmp_path / "cert.json"
     assert main(["certify", "--json", str(out)]) == 0

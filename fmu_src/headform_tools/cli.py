@@ -7,9 +7,16 @@ import csv
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import fields
 from pathlib import Path
 
-from headform.params import MODEL_VERSION, DropConditions, InvalidParameterError, preset
+from headform.params import (
+    MODEL_VERSION,
+    DropConditions,
+    HeadformParams,
+    InvalidParameterError,
+    preset,
+)
 from headform.solver import DropResult, SimulationError, simulate_drop
 from headform_lab.protocols import (
     GTR9_IMPACT_ANGLE_DEG,
@@ -41,8 +48,32 @@ def _write_pulse_csv(path: str, result: DropResult) -> None:
             )  # fmt: skip
 
 
+SCALAR_FIELDS: dict[str, type] = {
+    f.name: f.type for f in fields(HeadformParams) if f.type in ("float", "int")
+}
+"""The HeadformParams fields ``drop --set NAME=VALUE`` may set (the skin laws' and the contact's
+constants among them; the vector fields have their own options)."""
+
+
+def _set_overrides(items: list[str]) -> dict[str, object]:
+    """``NAME=VALUE`` strings as HeadformParams overrides; InvalidParameterError naming the
+    field (or the text) otherwise."""
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or name not in SCALAR_FIELDS:
+            raise InvalidParameterError(
+                name or item, item, f"NAME=VALUE with NAME one of {sorted(SCALAR_FIELDS)}"
+            )
+        try:
+            out[name] = int(text) if SCALAR_FIELDS[name] == "int" else float(text)
+        except ValueError:
+            raise InvalidParameterError(name, text, f"a number ({SCALAR_FIELDS[name]})") from None
+    return out
+
+
 def cmd_drop(args: argparse.Namespace) -> int:
-    overrides: dict[str, object] = {}
+    overrides: dict[str, object] = _set_overrides(args.set)
     if args.mass_kg is not None:
         overrides["mass_kg"] = args.mass_kg
     if args.diameter_m is not None:
@@ -319,6 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--accel-m", type=float, nargs=3, metavar=("X", "Y", "Z"),
                    help="accelerometer offset from the sphere centre, body frame (m)")  # fmt: skip
     d.add_argument("--angle-deg", type=float, default=0.0, help="headform axis tilt (deg)")
+    d.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="any other headform parameter (SI, as named in the FMU), e.g. "
+                   "surface_layer_stiffness_pa_per_m=1e10; repeatable")  # fmt: skip
     d.add_argument("--json", help="write the metrics as JSON")
     d.add_argument("--csv", help="write the CFC 1000 pulse as CSV")
     d.set_defaults(func=cmd_drop)
