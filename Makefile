@@ -13,7 +13,7 @@ PLOT_DIR := out/plots
 
 help:
 	@echo "make demo       build the FMU and run the certification drops through it (fmpy)"
-	@echo "make test       ruff check + pytest"
+	@echo "make test       ruff check + pytest (a worker per core, each test file on one)"
 	@echo "make lint       ruff check only"
 	@echo "make bench      run every benchmarks/*.py"
 	@echo "make plots      regenerate the README's figures and tables under docs/ (~1 h)"
@@ -34,7 +34,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -n auto --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
