@@ -841,15 +841,17 @@ SKIN_LAW_FREE: dict[str, EffectParameter] = {
     "skin_relaxation_modulus_3_pa": EffectParameter("skin_relaxation_modulus_3_pa", 1.0e6,
                                                     math.log(10.0), log=True),
     "surface_layer_stiffness_pa_per_m": EffectParameter("surface_layer_stiffness_pa_per_m",
-                                                        3.0e10, math.log(10.0), log=True),
+                                                        1.0e10, math.log(10.0), log=True),
     "surface_layer_damping_pa_s_per_m": EffectParameter("surface_layer_damping_pa_s_per_m",
-                                                        1.0e6, math.log(10.0), log=True),
+                                                        4.0e6, math.log(10.0), log=True),
 }
 """The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
 instantaneous Poisson ratio 0.21..0.45 (around their identification on seed Table 5: 0.99,
 0.33), the Prony series' second and third moduli 0.5..50 and 0.1..10 MPa (its 0.7 and 10 ms
-branches; identified with the ground plate on seed Table 5: 6.4 and 0.55 MPa)."""
+branches; identified with the ground plate on seed Table 5: 6.4 and 0.55 MPa), the surface
+layer's stiffness 1e9..1e11 Pa/m and damping 4e5..4e7 Pa s/m (identified: 7.1e9 / 1.3e7 under
+the elastic skin, 1.9e10 / 3.0e6 under the Prony branch)."""
 SKIN_LAW_BOUNDS_U = {"skin_flow_exponent": (-1.0, 2.0)}
 
 
