@@ -355,6 +355,21 @@ def test_fixed_plate_drop_matches_the_direct_solver() -> None:
     assert np.array_equal(core._sim.history[:n], direct.history)
 
 
+def test_a_surface_layer_set_through_the_fmu_is_the_solvers() -> None:
+    """The surface layer's two parameters reach the solver: the FMU's drop on a damped layer is
+    the direct solver's, step for step, and differs from the rigid wall's."""
+    layer = {"surface_layer_stiffness_pa_per_m": 1e10, "surface_layer_damping_pa_s_per_m": 1e6}
+    core, log = make_core(layer)
+    run(core, 1e-3, 0.012)
+    assert not log.errors()
+    sim = Simulation(preset("adult", **layer), DropConditions())
+    sim.advance_to(0.012)
+    assert np.array_equal(core._sim.history, sim.history)
+    wall = Simulation(preset("adult"), DropConditions())
+    wall.advance_to(0.012)
+    assert sim.history[:, itg.H_AZ].max() < 0.95 * wall.history[:, itg.H_AZ].max()
+
+
 def test_moving_plate_extrapolates_the_input_from_the_communication_point() -> None:
     """A plate moving at constant speed: same samples for any communication step."""
     histories = []
