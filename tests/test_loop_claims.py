@@ -171,18 +171,18 @@ def test_setup_is_read_from_sidecar_scalar_column_and_unknown_keys_are_noted(tmp
     assert [t.conditions.setup for t in read_dataset(tmp_path / "mme")] == [SETUP_A, ""]
 
 
-def test_a_skin_law_is_not_claimed_against_a_reference_series() -> None:
+def test_a_skin_law_is_not_fitted_against_a_reference_series() -> None:
     """A reference series calibrates the base model, whose skin law the data share (one
-    headform): with paired tests a law (or a pair holding one) may not be claimed; without a
-    reference (seed Table 5 from the seed's law) it may."""
+    headform): with paired tests a law (or a pair holding one) could never be claimed, so it
+    is not fitted; without a reference (seed Table 5 from the seed's law) it is."""
     from types import SimpleNamespace
 
-    from headform_lab.loop.selection import Selection
+    from headform_lab.loop.selection import fixed_by_reference
 
     paired = SimpleNamespace(cases=[SimpleNamespace(anchor=None), SimpleNamespace(anchor=len)])
     alone = SimpleNamespace(cases=[SimpleNamespace(anchor=None)])
     for name, law in (("mooney_rivlin_prony", True), ("support_compliance+mooney_rivlin_prony",
-                      True), ("skin_viscoelasticity", False)):  # fmt: skip
-        cand = SimpleNamespace(name=name)
-        assert Selection.may_claim(paired, cand) is not law
-        assert Selection.may_claim(alone, cand)
+                      True), ("mooney_rivlin_surface_layer", True),
+                      ("skin_viscoelasticity", False)):  # fmt: skip
+        assert fixed_by_reference(paired, name) is law
+        assert not fixed_by_reference(alone, name)

@@ -316,6 +316,10 @@ def markdown(result: LoopResult) -> str:
     if r["not_identifiable_from_data"]:
         lines += ["", "Not tried (not identifiable from this kind of data): "
                   + ", ".join(r["not_identifiable_from_data"]) + "."]  # fmt: skip
+    if r.get("fixed_by_reference"):
+        lines += ["", "Not fitted (skin laws, fixed by the reference series' calibration of the "
+                  "base model: the data and the reference are one headform): "
+                  + ", ".join(r["fixed_by_reference"]) + "."]  # fmt: skip
     if r["failed"]:
         lines += ["", "Failed: " + "; ".join(f"{k}: {v}" for k, v in r["failed"].items())]
     lines += ["", "## Per test", "",

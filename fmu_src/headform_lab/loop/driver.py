@@ -16,7 +16,7 @@ from headform_lab.loop.errors import scalar_errors, series_errors
 from headform_lab.loop.fitting import CandidateFits, fit_candidates, null_candidate
 from headform_lab.loop.pairing import pair
 from headform_lab.loop.report import LoopResult, build_result, jsonable
-from headform_lab.loop.selection import select
+from headform_lab.loop.selection import fixed_by_reference, select
 from headform_lab.loop.simulation import simulation_count
 from headform_lab.records import MeasuredTest
 
@@ -39,6 +39,8 @@ def run_loop(
     effects = [n for n in config.effects if n != config.base_law]
     names = [n for n in effects if not problem.scalar or effect(n).scalar_identifiable]
     skipped = [n for n in effects if n not in names]
+    fixed = [n for n in names if fixed_by_reference(problem, n)]
+    names = [n for n in names if n not in fixed]
     names += setup_candidates(names, problem.setups)
     fits = fit_candidates(problem, names, null, config)
     extra_names = joint_candidates(names, fits) if config.joint else []
@@ -47,8 +49,8 @@ def run_loop(
     extra = fit_candidates(problem, extra_names, null, replace(config, verify_top=None))
     selection = select(problem, null, fits, config, extra)
     failures = {**fits.failures, **extra.failures}
-    result = build_result(problem, data, config, selection, skipped, failures, sims_start,
-                          t_start)  # fmt: skip
+    result = build_result(problem, data, config, selection, skipped, fixed, failures,
+                          sims_start, t_start)  # fmt: skip
     if pairing is not None:
         result.report["pairing"] = jsonable(pairing)
     return result

@@ -62,13 +62,15 @@ def build_result(
     config: LoopConfig,
     sel: Selection,
     skipped: list[str],
+    fixed: list[str],
     failures: dict[str, str],
     sims_start: int,
     t_start: float,
 ) -> LoopResult:
     """The report (the base model's mismatch, the decision, the ranked candidates, errors before
     and after, per test, the data set, the statistics, the diagnostic signatures) and the curves
-    of the plots."""
+    of the plots. ``skipped``: effects the kind of data cannot identify; ``fixed``: the skin
+    laws a reference series fixes (not fitted)."""
     scalar, cases = problem.scalar, problem.cases
     null, chosen = sel.null, sel.chosen
 
@@ -107,6 +109,7 @@ def build_result(
         "data": _data_entry(problem, data),
         "statistics": _statistics(problem, sel, config),
         "not_identifiable_from_data": skipped,
+        "fixed_by_reference": fixed,
         "failed": failures,
         "config": {
             "effects": list(config.effects),

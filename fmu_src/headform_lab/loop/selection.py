@@ -97,14 +97,6 @@ class Selection:
             margin < -self.claim_threshold
         )  # fmt: skip
 
-    @staticmethod
-    def may_claim(problem: Problem, c: Candidate) -> bool:
-        """False for an effect on the base model's form (a skin law) when the tests are paired
-        with a reference series, which fixes that form: fitted and reported, never claimed
-        nor a rival."""
-        paired = any(case.anchor is not None for case in problem.cases)
-        return not (paired and effect(c.name).base_form)
-
     def dbic_vs_components(self, c: Candidate) -> float | None:
         """dBIC of a pair minus the better dBIC of its two effects alone (None if either was
         not fitted)."""
@@ -115,19 +107,21 @@ class Selection:
         return self.dbic(c) - min(self.dbic(s) for s in singles)
 
 
-BASE_FORM_NOTE = (
-    "a skin law in place of the base model's: not claimed with a reference series, whose "
-    "calibration fixes the base model's law (the data and the reference are one headform)"
-)
+def fixed_by_reference(problem: Problem, name: str) -> bool:
+    """Whether effect ``name`` changes the base model's form (a skin law, alone or in a pair)
+    while the tests are paired with a reference series, which fixes that form: such an effect
+    is never claimed nor a rival, so the driver does not fit it."""
+    paired = any(case.anchor is not None for case in problem.cases)
+    return paired and effect(name).base_form
 
 
 def select(
     problem: Problem, null: Candidate, fits: CandidateFits, config: LoopConfig,
     extra: CandidateFits | None = None,
 ) -> Selection:  # fmt: skip
-    """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones that
-    may be claimed, :meth:`Selection.may_claim`, and every rival within the ambiguity margin of
-    the best) and decide. ``extra`` holds the
+    """Score every candidate (dBIC; dLOO for the best ``config.loo_top`` significant ones and
+    every rival within the ambiguity margin of the best; with a reference series the driver
+    fits no skin law, :func:`fixed_by_reference`) and decide. ``extra`` holds the
     recalibration candidate (:data:`~headform_lab.effects.RECALIBRATION`, by its name) and the
     pairs. The overdispersion c is the smallest chi2 / (n_eff - k) over every candidate (what
     no candidate explains), with k at least the largest k of the single effects (for those,
@@ -147,8 +141,7 @@ def select(
     dbic, dloo, at_bound = sel.dbic, sel.dloo, sel.at_bound
 
     significant = sorted(
-        (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold
-         and sel.may_claim(problem, c)),
+        (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold),
         key=dbic,
     )  # fmt: skip
     for rank, cand in enumerate(significant):
@@ -158,14 +151,11 @@ def select(
                                  config)  # fmt: skip
 
     by_score = sorted(candidates.values(), key=dbic)
-    for c in [*candidates.values(), *others.values()]:
-        if not sel.may_claim(problem, c):
-            c.note = f"{c.note}; {BASE_FORM_NOTE}" if c.note else BASE_FORM_NOTE
     sel.claimable = sorted(
         (c for c in by_score
          if c.verified and dbic(c) < -config.claim_threshold
          and dloo(c) is not None and dloo(c) < -config.claim_threshold
-         and sel.beats_recalibration(c) and sel.may_claim(problem, c)),
+         and sel.beats_recalibration(c)),
         key=lambda c: (bool(at_bound(c)), sel.score(c)),
     )  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
@@ -175,7 +165,6 @@ def select(
             c for c in sel.ranked
             if c is not best and dbic(c) < -config.claim_threshold
             and sel.score(c) - sel.score(best) < config.ambiguity_margin
-            and sel.may_claim(problem, c)
         ]  # fmt: skip
         if rivals:
             sel.decision, sel.ambiguous_with = "ambiguous", [best.name] + [c.name for c in rivals]
@@ -199,7 +188,7 @@ def _select_pair(
     thr = config.claim_threshold
     dbic = sel.dbic
     sel.joint = sorted(pairs.values(), key=dbic)
-    for cand in [c for c in sel.joint if sel.may_claim(problem, c)][: config.loo_top]:
+    for cand in sel.joint[: config.loo_top]:
         if cand.verified and dbic(cand) < -thr:
             cand.loo_chi2 = _loo(problem, cand, effect(cand.name), extra.predicts[cand.name],
                                  config)  # fmt: skip
@@ -209,7 +198,7 @@ def _select_pair(
         if (cand.verified and dbic(cand) < -thr and sel.dloo(cand) is not None
                 and sel.dloo(cand) < -thr and not sel.at_bound(cand)
                 and not effect(cand.name).within_tolerance(cand.fit.u)
-                and sel.beats_recalibration(cand) and sel.may_claim(problem, cand)
+                and sel.beats_recalibration(cand)
                 and versus is not None and versus < -thr
                 and dbic(cand) - best_single < -thr):  # fmt: skip
             sel.decision, sel.chosen, sel.ambiguous_with = "effect", cand, []
