@@ -53,6 +53,26 @@ def test_compressible_law_has_the_poisson_ratio_it_is_given() -> None:
     assert p["skin_c01_pa"] / p["skin_c10_pa"] == pytest.approx(5e5 / 6e4)
 
 
+def test_surface_layer_laws_set_the_layer_and_refit_their_rate_constants_on_376_mm() -> None:
+    """The layer on the elastic skin (the seed's MADYMO form) has no relaxation branch and its
+    376-only calibration refits the layer's two constants; with a Prony branch it refits the
+    branch's, the layer held at the fold's values. A layer that damps lowers the 376 mm peak."""
+    layer = {"surface_layer_stiffness_pa_per_m": 2e10, "surface_layer_damping_pa_s_per_m": 3e6}
+    elastic = ident.LAWS["mooney_rivlin_surface_layer"]
+    p = elastic.params(layer)
+    assert p["skin_relaxation_modulus_pa"] == 0.0 and {**p, **layer} == p
+    assert set(elastic.certification_constants) == set(layer)
+    branch = {"skin_relaxation_modulus_pa": 2e7, "skin_relaxation_time_s": 4e-4}
+    both = ident.LAWS["mooney_rivlin_prony_surface_layer"]
+    p = both.params({**layer, **branch})
+    assert {**p, **layer, **branch} == p
+    assert set(both.certification_constants) == set(branch)
+    cert = _drop(0.376)
+    damped = ident.predict(both, {**layer, **branch}, cert, **SEED_MESH)
+    less = {**layer, "surface_layer_damping_pa_s_per_m": 3e5}
+    assert damped.peak_g < ident.predict(both, {**less, **branch}, cert, **SEED_MESH).peak_g
+
+
 def test_jackknife_standard_error_of_four_folds() -> None:
     folds = [{"fitted": {"a": v, "b": 2.0}} for v in (1.0, 2.0, 3.0, 4.0)]
     se = ident.jackknife_standard_errors(folds)

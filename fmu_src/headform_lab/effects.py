@@ -393,7 +393,8 @@ class Effect:
     recalibration candidate (:data:`RECALIBRATION`) refits, so it is not asked to beat that
     recalibration. ``base_form``: the effect replaces the base model's form (a skin law,
     :data:`LAW_EFFECTS`), which a reference series fixes: with one it is not fitted
-    (the report lists it under ``fixed_by_reference``). ``components``: the effects of a joint effect (:data:`JOINT_EFFECTS`).
+    (the report lists it under ``fixed_by_reference``). ``components``: the effects of a joint
+    effect (:data:`JOINT_EFFECTS`).
     """
 
     name: str
