@@ -16,7 +16,7 @@ another model form; its vertical drops do not slip, so friction leaves no trace 
 ``other_law`` (``headform_lab.other_law``: the FE skin with version 2's linear Prony branch and
 the seed's bulk modulus on the converged 28 x 4 mesh). It writes ``study.json`` after every
 set (a failure is kept as an entry), ``study.md`` and ``errors.png`` (peak error before and
-after per set) to ``OUT_DIR`` (default ``docs/loop_independent``); about 25 min on two cores.
+after per set) to ``OUT_DIR`` (default ``docs/loop_independent``); about 17 min on two cores.
 """
 
 from __future__ import annotations
