@@ -28,7 +28,9 @@ numerical penalty: it is fitted or measured, never tuned for convergence. The el
 the faces' Gauss points (:func:`plane_contact`); the dampers of the pressed points (``c_s`` times
 their areas) are lumped at their nodes by the points' weights and integrated implicitly
 (:func:`layer_dampers`), so that no damping, however large, shortens the stable step. A node's
-damper pulls at most as hard as its points push (the node's layer force stays >= 0).
+damper pulls at most as hard as its points push (the node's layer force stays >= 0). Friction
+on a layer is the points' elastic-slip law above, its Coulomb limit mu times their elastic
+pressure (the dampers' force, nodal, does not raise it).
 """
 
 from __future__ import annotations
