@@ -310,3 +310,19 @@ def test_moving_plate_is_galilean_invariant() -> None:
     residual_moving = np.abs(moving.history[:, itg.H_RESID]).max()
     residual_fixed = np.abs(fixed.history[:, itg.H_RESID]).max()
     assert residual_moving <= 1.2 * residual_fixed + 1e-6
+
+
+@pytest.mark.parametrize("damping_n_s_per_m", [0.0, 2.0e3])
+def test_a_plate_on_a_compliant_support_closes_the_energy_balance(
+    damping_n_s_per_m: float,
+) -> None:
+    """The wall's landing loss is the nodes' lost energy less the work the plate does on them,
+    and a supported plate recoils: that work (at the plate's velocity at t) is in the support's
+    energy, not a loss. Counted as a loss (until 2026-12-17) it left a residual of 45 % of the
+    impact energy at 950 mm on a 1e7 N/m spring; now 0.04 %."""
+    params = preset("adult", support_stiffness_n_per_m=1e7,
+                    support_damping_n_s_per_m=damping_n_s_per_m)  # fmt: skip
+    sim = Simulation(params, DropConditions(drop_height_m=0.95, duration_s=0.015))
+    sim.step(int(0.015 / sim.dt_s))
+    assert np.abs(sim.history[:, itg.H_SUPPORT_Z]).max() > 1e-4  # the plate gives way
+    assert sim.energy_error < 2e-3

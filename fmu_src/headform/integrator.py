@@ -13,6 +13,7 @@ torque).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -41,6 +42,44 @@ N_ACC = 14
 R_MASS, R_GRAV, R_DT, R_SUP_K, R_SUP_C, R_SUP_M = 0, 1, 2, 3, 4, 5
 
 
+class ContactArrays(NamedTuple):
+    """The contact's arrays (:mod:`headform.contact`): the outer faces' points of a penalty or
+    surface layer (nodes, weights, outward offsets, stiffnesses N/m, tangential springs N), the
+    kinematic wall's nodes, and a damped layer's per-node damping and force (one of the points
+    and the wall is empty; ``node_layer`` is empty without a damped layer)."""
+
+    pt_nodes: np.ndarray
+    pt_weights: np.ndarray
+    pt_offset: np.ndarray
+    k_contact: np.ndarray
+    f_tan: np.ndarray
+    wall_nodes: np.ndarray
+    node_layer: np.ndarray
+
+
+class CoreArrays(NamedTuple):
+    """The rigid core: position of the CG, velocity, attitude quaternion, world angular
+    momentum, the body inertia's inverse, ``param`` (mass, g, dt, support k, c, mass), the
+    accelerometer's and the sphere centre's offsets from the CG (body frame)."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    q: np.ndarray
+    mom: np.ndarray
+    inv_inertia: np.ndarray
+    param: np.ndarray
+    accel_r: np.ndarray
+    centre_r: np.ndarray
+
+
+class Scratch(NamedTuple):
+    """Work arrays of one step: a rotation matrix, a vector and a quaternion."""
+
+    rot: np.ndarray
+    vec: np.ndarray
+    q: np.ndarray
+
+
 @nb.njit(cache=True)
 def run_steps(
     n_steps: int,
@@ -55,44 +94,30 @@ def run_steps(
     free: np.ndarray,
     slaved: np.ndarray,
     slaved_r: np.ndarray,
-    pt_nodes: np.ndarray,
-    pt_weights: np.ndarray,
-    pt_offset: np.ndarray,
-    k_contact: np.ndarray,
-    f_tan: np.ndarray,
-    wall_nodes: np.ndarray,
-    node_layer: np.ndarray,
+    contact: ContactArrays,
     conn: np.ndarray,
     elem: np.ndarray,
     series_state: np.ndarray,
     material: np.ndarray,
-    rb_pos: np.ndarray,
-    rb_vel: np.ndarray,
-    rb_q: np.ndarray,
-    rb_mom: np.ndarray,
-    rb_inertia: np.ndarray,
-    rb_inv_inertia: np.ndarray,
-    rb_param: np.ndarray,
-    accel_r: np.ndarray,
-    centre_r: np.ndarray,
+    core: CoreArrays,
     acc: np.ndarray,
     hist: np.ndarray,
-    scratch_rot: np.ndarray,
-    scratch_vec: np.ndarray,
-    scratch_q: np.ndarray,
+    scratch: Scratch,
 ) -> int:
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
     ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m, G2, dt/tau2, G3,
     dt/tau3, surface layer damping time c_s / k_s); ``series_state`` the Prony series' second
     and third branches (empty if none).
-    ``rb_param`` = (mass, g, dt, support k, c, mass). Contact is the penalty or surface layer of
-    the points ``pt_nodes`` (stiffnesses ``k_contact``; a layer's nodal dampers ``node_layer``,
-    empty without) or the kinematic rigid wall of ``wall_nodes`` (one of the two is empty).
+    ``contact`` is the penalty or surface layer of its points or the kinematic rigid wall of its
+    nodes (:class:`ContactArrays`), ``core`` the rigid core (:class:`CoreArrays`).
     Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
     ``acc[A_STATUS]`` set to 1 or 2).
     """
+    pt_nodes, pt_weights, pt_offset, k_contact, f_tan, wall_nodes, node_layer = contact
+    rb_pos, rb_vel, rb_q, rb_mom, rb_inv_inertia, rb_param, accel_r, centre_r = core
+    scratch_rot, scratch_vec, scratch_q = scratch
     c10 = material[0]
     c01 = material[1]
     bulk = material[2]
@@ -179,8 +204,14 @@ def run_steps(
                 x, v, f, mass, wall_nodes, mu, g0, dt, kick, half, z_free, plate_mass
             )
             # energy lost by the landing nodes: minus the work of the wall force on them, less
-            # the work the moving plate does (counted in A_PLATE) and the slip's, trapezoidal
-            p_loss = fn * plate_vz - p_normal - p_tan - p_slip
+            # the work the moving plate does (its prescribed motion's, counted in A_PLATE, and
+            # a supported plate's recoil at t, which the support's energy holds) and the slip's,
+            # trapezoidal
+            plate_v = plate_vz
+            if sup_k > 0.0:
+                sup_a_t = (-sup_k * acc[A_SUP_U] - sup_c * acc[A_SUP_V] - fn) / sup_m
+                plate_v += acc[A_SUP_V] + half * sup_a_t
+            p_loss = fn * plate_v - p_normal - p_tan - p_slip
             if first:
                 acc[A_WALL_P_PREV] = p_loss
             acc[A_CONTACT_DISS] += 0.5 * (acc[A_WALL_P_PREV] + p_loss) * dt

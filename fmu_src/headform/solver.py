@@ -335,7 +335,6 @@ class Simulation:
                     layer_tau,
                 ]
             ),  # fmt: skip
-            "rb_inertia": rb.inertia_body_kg_m2,
             "rb_inv_inertia": np.linalg.inv(rb.inertia_body_kg_m2),
             "rb_param": np.array(
                 [
@@ -350,7 +349,7 @@ class Simulation:
             "accel_r": np.asarray(p.accel_offset_m, dtype=float) - rb.cg_body_m,
             "centre_r": -rb.cg_body_m,
         }
-        self._scratch = (np.zeros((3, 3)), np.zeros(3), np.zeros(4))
+        self._scratch = itg.Scratch(np.zeros((3, 3)), np.zeros(3), np.zeros(4))
         self.n_samples = 0
         self._reserve(int(math.ceil(cond.duration_s / self.dt_s)) + 2)
 
@@ -378,14 +377,19 @@ class Simulation:
         t_ref = self.time_s if t_ref_s is None else t_ref_s
         self._reserve(self.n_samples + n)
         a, c = self._a, self._const
+        contact = itg.ContactArrays(
+            c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
+            c["wall_nodes"], a["node_layer"],
+        )  # fmt: skip
+        core = itg.CoreArrays(
+            a["rb_pos"], a["rb_vel"], a["rb_q"], a["rb_mom"], c["rb_inv_inertia"],
+            c["rb_param"], c["accel_r"], c["centre_r"],
+        )  # fmt: skip
         done = itg.run_steps(
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
-            c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], a["node_layer"], c["conn"], a["elem"], a["series"], c["material"],
-            a["rb_pos"], a["rb_vel"], a["rb_q"],
-            a["rb_mom"], c["rb_inertia"], c["rb_inv_inertia"], c["rb_param"], c["accel_r"],
-            c["centre_r"], a["acc"], a["hist"], *self._scratch,
+            contact, c["conn"], a["elem"], a["series"], c["material"], core,
+            a["acc"], a["hist"], self._scratch,
         )  # fmt: skip
         self.n_samples += done
         status = a["acc"][itg.A_STATUS]
