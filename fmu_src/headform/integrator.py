@@ -186,6 +186,7 @@ def run_steps(
         )
         half = 0.0 if first else 0.5 * dt
         kick = 0.5 * dt if first else dt
+        p_normal = p_tan = p_slip = 0.0
         if node_layer.shape[0] > 0:
             f_damp, p_damp = layer_dampers(
                 v, f, mass, node_layer, plate_vz + acc[A_SUP_V], g0, kick, half
@@ -203,20 +204,24 @@ def run_steps(
             fn, fx, fy, _, p_normal, p_tan, p_slip = rigid_wall(
                 x, v, f, mass, wall_nodes, mu, g0, dt, kick, half, z_free, plate_mass
             )
+            d_fric = p_slip * dt
+        # compliant support: plate mass on a spring-damper, pushed down by the contact force;
+        # its acceleration and velocity at t
+        sup_a = 0.0
+        sup_v = 0.0
+        if sup_k > 0.0:
+            sup_a = (-sup_k * acc[A_SUP_U] - sup_c * acc[A_SUP_V] - fn) / sup_m
+            sup_v = acc[A_SUP_V] + half * sup_a
+        if wall_nodes.shape[0] > 0:
             # energy lost by the landing nodes: minus the work of the wall force on them, less
             # the work the moving plate does (its prescribed motion's, counted in A_PLATE, and
             # a supported plate's recoil at t, which the support's energy holds) and the slip's,
             # trapezoidal
-            plate_v = plate_vz
-            if sup_k > 0.0:
-                sup_a_t = (-sup_k * acc[A_SUP_U] - sup_c * acc[A_SUP_V] - fn) / sup_m
-                plate_v += acc[A_SUP_V] + half * sup_a_t
-            p_loss = fn * plate_v - p_normal - p_tan - p_slip
+            p_loss = fn * (plate_vz + sup_v) - p_normal - p_tan - p_slip
             if first:
                 acc[A_WALL_P_PREV] = p_loss
             acc[A_CONTACT_DISS] += 0.5 * (acc[A_WALL_P_PREV] + p_loss) * dt
             acc[A_WALL_P_PREV] = p_loss
-            d_fric = p_slip * dt
         # rigid body: force and torque of the slaved nodes, plus gravity
         fr0 = 0.0
         fr1 = 0.0
@@ -325,13 +330,10 @@ def run_steps(
         acc[A_FN_PREV] = fn
         acc[A_ZP_PREV] = z_presc
         ext = acc[A_PLATE] - pot
-        # compliant support: plate mass on a spring-damper, pushed down by the contact force
-        sup_a = 0.0
+        # the support's energy at t and its damper's dissipation
         e_sup = 0.0
         if sup_k > 0.0:
-            sup_a = (-sup_k * acc[A_SUP_U] - sup_c * acc[A_SUP_V] - fn) / sup_m
-            vs = acc[A_SUP_V] + half * sup_a
-            e_sup = 0.5 * sup_k * acc[A_SUP_U] ** 2 + 0.5 * sup_m * vs * vs
+            e_sup = 0.5 * sup_k * acc[A_SUP_U] ** 2 + 0.5 * sup_m * sup_v * sup_v
             if not first:
                 acc[A_SUP_DISS] += sup_c * acc[A_SUP_V] ** 2 * dt
         total = (

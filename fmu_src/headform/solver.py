@@ -349,6 +349,17 @@ class Simulation:
             "accel_r": np.asarray(p.accel_offset_m, dtype=float) - rb.cg_body_m,
             "centre_r": -rb.cg_body_m,
         }
+        # the kernel's named structures: views of the arrays above, updated in place (set_state
+        # copies into them), built once
+        a, c = self._a, self._const
+        self._contact = itg.ContactArrays(
+            c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
+            c["wall_nodes"], a["node_layer"],
+        )  # fmt: skip
+        self._core = itg.CoreArrays(
+            a["rb_pos"], a["rb_vel"], a["rb_q"], a["rb_mom"], c["rb_inv_inertia"],
+            c["rb_param"], c["accel_r"], c["centre_r"],
+        )  # fmt: skip
         self._scratch = itg.Scratch(np.zeros((3, 3)), np.zeros(3), np.zeros(4))
         self.n_samples = 0
         self._reserve(int(math.ceil(cond.duration_s / self.dt_s)) + 2)
@@ -377,18 +388,10 @@ class Simulation:
         t_ref = self.time_s if t_ref_s is None else t_ref_s
         self._reserve(self.n_samples + n)
         a, c = self._a, self._const
-        contact = itg.ContactArrays(
-            c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], a["node_layer"],
-        )  # fmt: skip
-        core = itg.CoreArrays(
-            a["rb_pos"], a["rb_vel"], a["rb_q"], a["rb_mom"], c["rb_inv_inertia"],
-            c["rb_param"], c["accel_r"], c["centre_r"],
-        )  # fmt: skip
         done = itg.run_steps(
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
             a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
-            contact, c["conn"], a["elem"], a["series"], c["material"], core,
+            self._contact, c["conn"], a["elem"], a["series"], c["material"], self._core,
             a["acc"], a["hist"], self._scratch,
         )  # fmt: skip
         self.n_samples += done
