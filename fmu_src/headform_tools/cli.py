@@ -48,11 +48,11 @@ def _write_pulse_csv(path: str, result: DropResult) -> None:
             )  # fmt: skip
 
 
-SCALAR_FIELDS: dict[str, type] = {
+SCALAR_FIELDS: dict[str, str] = {
     f.name: f.type for f in fields(HeadformParams) if f.type in ("float", "int")
 }
-"""The HeadformParams fields ``drop --set NAME=VALUE`` may set (the skin laws' and the contact's
-constants among them; the vector fields have their own options)."""
+"""The HeadformParams fields ``drop --set NAME=VALUE`` may set, with their type's name (the skin
+laws' and the contact's constants among them; the vector fields have their own options)."""
 
 
 def _set_overrides(items: list[str]) -> dict[str, object]:
