@@ -199,6 +199,7 @@ def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
         "flow_exponent": material[6], "dt_over_tau": material[4],
         "g2": material[7], "dt_over_tau2": material[8], "g3": material[9],
         "dt_over_tau3": material[10], "series_state": arrays["series"].copy(),
+        "mullins_damage": material[12], "mullins_energy_pa": material[13],
     }  # fmt: skip
     names = inspect.signature(element_module.element_forces.py_func).parameters
     return [scalars[n] if n in scalars else arrays[n].copy() for n in names]

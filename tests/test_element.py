@@ -21,6 +21,7 @@ from headform.element import (
     NATURAL_COORDS,
     element_array,
     element_forces,
+    erf_and_gauss,
     hourglass_stiffness,
     hourglass_vectors,
     reference_quantities,
@@ -70,9 +71,11 @@ class Elements:
         flow_exponent: float = 1.0,
         dt_over_tau: float = 0.0,
         series: tuple[np.ndarray, float, float, float, float] | None = None,
+        mullins: tuple[float, float] = (0.0, 1.0),
     ) -> tuple[np.ndarray, float, float, float, float]:
         """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J).
-        ``series``: (its state array, G2, dt / tau2, G3, dt / tau3) of a Prony series."""
+        ``series``: (its state array, G2, dt / tau2, G3, dt / tau3) of a Prony series;
+        ``mullins``: the stress softening's (damage d, energy scale m)."""
         f = np.zeros_like(x)
         state, g2, r2, g3, r3 = series if series is not None else (np.zeros(0), 0, 0, 0, 0)
         values = {
@@ -80,7 +83,8 @@ class Elements:
             "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
             "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
             "series_state": state, "g2": float(g2), "dt_over_tau2": float(r2), "g3": float(g3),
-            "dt_over_tau3": float(r3), "f": f,
+            "dt_over_tau3": float(r3), "mullins_damage": float(mullins[0]),
+            "mullins_energy_pa": float(mullins[1]), "f": f,
         }  # fmt: skip
         w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
         return f, w, e_hg, w_visc, j_min
@@ -508,3 +512,121 @@ def test_vector_log_and_exp_match_the_library() -> None:
         exact = math.exp(x)
         assert abs(vector_exp(x) - exact) <= 3.0 * math.ulp(exact)
     assert vector_log(1.0) == 0.0 and vector_exp(0.0) == 1.0
+
+
+MULLINS_D = 0.4
+MULLINS_M_PA = 1.0e5
+STRETCH_PATH = np.concatenate(
+    [
+        np.linspace(1.0, 1.6, 301),  # virgin loading
+        np.linspace(1.6, 1.2, 201)[1:],  # unloading
+        np.linspace(1.2, 1.6, 201)[1:],  # reloading up to the largest stretch so far
+        np.linspace(1.6, 1.8, 101)[1:],  # past it, on the virgin curve again
+        np.linspace(1.8, 1.0, 401)[1:],  # unloaded
+    ]
+)
+
+
+def _isochoric_energy(stretch: float) -> float:
+    """C10 (I1 - 3) + C01 (I2 - 3) of the isochoric uniaxial stretch."""
+    return C10 * (stretch**2 + 2.0 / stretch - 3.0) + C01 * (2.0 * stretch + stretch**-2 - 3.0)
+
+
+def _isochoric_uniaxial_cycle(
+    mullins: tuple[float, float], g_relax: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unit cube along STRETCH_PATH in F = diag(l, l^-1/2, l^-1/2) (J = 1): the Kirchhoff
+    stress difference tau11 - tau22 from the nodal forces, the strain energy, and the work
+    of the nominal stresses, trapezoidal along the path (decay 1: an elastic branch)."""
+    cube = unit_cube()
+    diff, energy, work = [], [], [0.0]
+    previous = None
+    for lam in STRETCH_PATH:
+        lat = lam**-0.5
+        f, w, _, _, _ = cube.forces(
+            UNIT_CUBE @ np.diag([lam, lat, lat]), g_relax=g_relax, mullins=mullins
+        )
+        p11, p22 = -f[FACE_X1, 0].sum(), -f[FACE_X2, 1].sum()
+        diff.append(lam * p11 - p22 * lat)
+        energy.append(w)
+        if previous is not None:
+            q11, q22, lam0 = previous
+            work.append(work[-1] + 0.5 * (p11 + q11) * (lam - lam0)
+                        + (p22 + q22) * (lat - lam0**-0.5))  # fmt: skip
+        previous = (p11, p22, lam)
+    return np.array(diff), np.array(energy), np.array(work)
+
+
+def test_erf_matches_the_library() -> None:
+    """The softening's erf (no library call, so that its lane loop vectorises) is within the
+    1.5e-7 of Abramowitz and Stegun 7.1.26, exactly 0 at 0; its exp(-x^2) to 3 ulp."""
+    for x in np.concatenate([np.linspace(0.0, 6.0, 3001), [1e-9, 30.0]]):
+        erf_x, gauss = erf_and_gauss(x)
+        assert abs(erf_x - math.erf(x)) <= 1.5e-7
+        assert abs(gauss - math.exp(-x * x)) <= 3.0 * math.ulp(math.exp(-x * x)) + 1e-300
+    assert erf_and_gauss(0.0) == (0.0, 1.0)
+
+
+def test_mullins_softening_follows_ogden_roxburgh_along_a_load_cycle() -> None:
+    """Isochoric uniaxial stretch of one element, loaded to 1.6, unloaded to 1.2, reloaded
+    past 1.6 to 1.8, unloaded: the stress difference is eta l N(l), with N the incompressible
+    Mooney-Rivlin nominal stress and eta = 1 - d erf((W_max - W0) / m) of the largest isochoric
+    energy so far (Ogden and Roxburgh 1999): the virgin curve bit for bit wherever the stretch
+    is the largest so far, softer below it, the same curve on unloading and reloading."""
+    d, m = MULLINS_D, MULLINS_M_PA
+    soft, _, _ = _isochoric_uniaxial_cycle((d, m))
+    virgin, _, _ = _isochoric_uniaxial_cycle((0.0, 1.0))
+    w0 = np.array([_isochoric_energy(lam) for lam in STRETCH_PATH])
+    w_max = np.maximum.accumulate(w0)
+    eta = np.array([1.0 - d * math.erf(z) for z in (w_max - w0) / m])
+    exact = eta * np.array([lam * uniaxial_nominal_stress_incompressible(lam, C10, C01)
+                            for lam in STRETCH_PATH])  # fmt: skip
+    scale = np.abs(exact).max()
+    # erf to 1.5e-7 times d; J = 1 to rounding
+    np.testing.assert_allclose(soft, exact, rtol=0.0, atol=1e-7 * scale)
+    primary = w0 >= w_max
+    # the virgin loading (301 points), 1.6 again at the end of the reloading, past 1.6 (100)
+    assert primary.sum() == 301 + 1 + 100
+    np.testing.assert_array_equal(soft[primary], virgin[primary])
+    assert np.all(soft[~primary] < virgin[~primary])
+    # at 1.4 on unloading and on reloading: one curve (pseudo-elastic below W_max); on the
+    # last unloading, from 1.8, a softer one
+    loading, unload, reload, last = np.flatnonzero(np.isclose(STRETCH_PATH, 1.4))
+    assert soft[loading] == virgin[loading]
+    assert soft[unload] == pytest.approx(soft[reload], rel=1e-12)
+    assert soft[unload] / virgin[unload] == pytest.approx(eta[unload], rel=1e-6)
+    assert soft[last] < soft[unload]
+
+
+def test_mullins_pseudo_energy_is_the_work_and_keeps_the_dissipation() -> None:
+    """The element's energy is Ogden-Roxburgh's pseudo-energy, an exact potential of the
+    softened stress along the path: it equals the nominal stresses' work (trapezoidal,
+    second order in the step) at every point of the cycle, and after the full unloading it
+    holds the energy the softening dissipated, d m (z erf z - (1 - exp(-z^2)) / sqrt(pi)) at
+    z = W_max / m, the area between the loading and unloading curves."""
+    d, m = MULLINS_D, MULLINS_M_PA
+    _, energy, work = _isochoric_uniaxial_cycle((d, m))
+    w_top = _isochoric_energy(1.8)
+    np.testing.assert_allclose(energy, work, rtol=0.0, atol=2e-5 * w_top)
+    z = w_top / m
+    dissipated = d * m * (z * math.erf(z) - (1.0 - math.exp(-z * z)) / math.sqrt(math.pi))
+    assert energy[-1] == pytest.approx(dissipated, rel=1e-5)
+    assert 0.2 * w_top < dissipated < d * w_top  # a large loop, below d W_max
+    _, virgin, _ = _isochoric_uniaxial_cycle((0.0, 1.0))
+    assert abs(virgin[-1]) < 1e-9 * w_top  # without softening the cycle stores nothing
+
+
+def test_mullins_softening_scales_the_branch_stress_too() -> None:
+    """The viscoelastic branch's stress is softened with the elastic network's: with an
+    elastic branch (no relaxation), the branch's share of the stress difference at every point
+    of the cycle is eta times its share without softening."""
+    d, m, g = MULLINS_D, MULLINS_M_PA, 2.0e6
+    with_branch, _, _ = _isochoric_uniaxial_cycle((d, m), g_relax=g)
+    without, _, _ = _isochoric_uniaxial_cycle((d, m))
+    virgin_branch, _, _ = _isochoric_uniaxial_cycle((0.0, 1.0), g_relax=g)
+    virgin, _, _ = _isochoric_uniaxial_cycle((0.0, 1.0))
+    eta = without / np.where(virgin == 0.0, 1.0, virgin)
+    branch, branch_virgin = with_branch - without, virgin_branch - virgin
+    loaded = np.abs(branch_virgin) > 1e-3 * np.abs(branch_virgin).max()
+    np.testing.assert_allclose(branch[loaded], (eta * branch_virgin)[loaded], rtol=1e-9)
+    assert eta.min() < 0.7

@@ -146,16 +146,23 @@ ROW_DECAY = 111  # exp(-dt/tau) of the power-law branch, per element
 ROW_HALF_DECAY = 112  # exp(-dt/2tau)
 ROW_CUBE_ROOT = 113  # J^-1/3
 ROW_FORCE = 114  # 24 rows: element nodal forces at 3 a + i
-N_ROWS = 138
+ROW_MULLINS_MAX = 138  # the largest isochoric energy density so far (stress softening)
+ROW_SOFTENING = 139  # the stress softening's factor eta of this pass (1 without softening)
+N_ROWS = 140
 BLOCK = N_ROWS * ROW_STRIDE
 """Doubles per block."""
 
 
 def element_array(
-    bbar: np.ndarray, hx: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
+    bbar: np.ndarray,
+    hx: np.ndarray,
+    vol0: np.ndarray,
+    k_hg: np.ndarray,
+    preconditioning_pa: float = 0.0,
 ) -> np.ndarray:
     """The force kernel's element array at rest: Bbar (ne, 8, 3), hx (ne, 4, 3), V0 and the
-    hourglass stiffness per element, no overstress, Cbar = F = identity; flat, in blocks of
+    hourglass stiffness per element, no overstress, Cbar = F = identity, the stress softening's
+    largest isochoric energy density so far ``preconditioning_pa`` (J/m^3); flat, in blocks of
     LANES elements (padding lanes have V0 = k = 0 and get no force)."""
     ne = vol0.shape[0]
     n_blocks = -(-ne // LANES)
@@ -166,6 +173,8 @@ def element_array(
     rows[:ne, ROW_KHG] = k_hg
     rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
     rows[:, [ROW_FPREV, ROW_FPREV + 4, ROW_FPREV + 8]] = 1.0
+    rows[:, ROW_MULLINS_MAX] = preconditioning_pa
+    rows[:, ROW_SOFTENING] = 1.0
     blocks = np.zeros((n_blocks, N_ROWS, ROW_STRIDE))
     blocks[:, :, :LANES] = rows.reshape(n_blocks, LANES, N_ROWS).transpose(0, 2, 1)
     return blocks.ravel()
@@ -191,13 +200,17 @@ def series_array(n_elements: int, active: bool) -> np.ndarray:
     return np.zeros(n_blocks * SERIES_BLOCK)
 
 
-def with_hourglass_stiffness(elem: np.ndarray, k_hg: np.ndarray) -> np.ndarray:
-    """A copy of the element array ``elem`` with the hourglass stiffness ``k_hg`` (ne,)."""
+def with_hourglass_stiffness(
+    elem: np.ndarray, k_hg: np.ndarray, preconditioning_pa: float = 0.0
+) -> np.ndarray:
+    """A copy of the element array ``elem`` with the hourglass stiffness ``k_hg`` (ne,) and the
+    stress softening's largest isochoric energy density so far ``preconditioning_pa``."""
     out = elem.copy()
     blocks = out.reshape(-1, N_ROWS, ROW_STRIDE)
     khg = np.zeros(blocks.shape[0] * LANES)
     khg[: k_hg.shape[0]] = k_hg
     blocks[:, ROW_KHG, :LANES] = khg.reshape(-1, LANES)
+    blocks[:, ROW_MULLINS_MAX, :LANES] = preconditioning_pa
     return out
 
 
@@ -450,6 +463,63 @@ def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) ->
         b[ROW_HALF_DECAY * s + i] = math.sqrt(e_decay)
 
 
+ERF_P = 0.3275911
+ERF_A = (0.254829592, -0.284496736, 1.421413741, -1.453152027, 1.061405429)
+"""Abramowitz and Stegun 7.1.26: erf x = 1 - t (a1 + t (a2 + ... + t a5)) exp(-x^2),
+t = 1 / (1 + p x), for x >= 0 with an error below 1.5e-7."""
+
+INV_SQRT_PI = 0.5641895835477563
+
+
+@nb.njit(cache=True, inline="always")
+def erf_and_gauss(x: float) -> tuple[float, float]:
+    """(erf x, exp(-x^2)) for x >= 0 with no library call (the lane loop vectorises); erf to
+    1.5e-7 (Abramowitz and Stegun 7.1.26) and exactly 0 at x = 0, exp(-x^2) to 2 ulp
+    (:func:`vector_exp`)."""
+    gauss = vector_exp(-x * x)
+    t = 1.0 / (1.0 + ERF_P * x)
+    a1, a2, a3, a4, a5 = ERF_A
+    poly = t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
+    return (1.0 - poly * gauss if x > 0.0 else 0.0), gauss
+
+
+@nb.njit(cache=True, inline="always")
+def _mullins_pass(b: np.ndarray, bulk: float, damage: float, energy_pa: float) -> None:
+    """Ogden-Roxburgh stress softening of every lane, before the branches add their stress:
+    eta = 1 - d erf((W_max - W0) / m), with W0 the elastic network's isochoric energy density
+    and W_max the largest so far (ROW_MULLINS_MAX, updated here), into ROW_SOFTENING (the
+    branches' passes scale their stress by it); the elastic isochoric Kirchhoff stress times
+    eta; ROW_ENERGY becomes V0 times the pseudo-energy W0 + d m (z erf z - (1 - exp(-z^2)) /
+    sqrt(pi)) + the volumetric energy, z = (W_max - W0) / m, whose gradient at fixed W_max is
+    the softened stress (the softening's dissipation is the part that never comes back)."""
+    s = ROW_STRIDE
+    inv_m = 1.0 / energy_pa
+    dm = damage * energy_pa
+    for i in range(LANES):
+        v0 = b[ROW_VOL0 * s + i]
+        jac = b[ROW_JAC * s + i]
+        okf = 1.0 if jac > 0.0 and v0 > 0.0 else 0.0
+        total = b[ROW_ENERGY * s + i]
+        w_iso = okf * (total / (v0 if v0 > 0.0 else 1.0) - 0.5 * bulk * (jac - 1.0) ** 2)
+        w_max = max(b[ROW_MULLINS_MAX * s + i], w_iso)
+        b[ROW_MULLINS_MAX * s + i] = w_max
+        z = (w_max - w_iso) * inv_m
+        erf_z, gauss = erf_and_gauss(z)
+        soft = damage * erf_z  # 1 - eta: exactly 0 on the primary curve (z = 0)
+        b[ROW_SOFTENING * s + i] = 1.0 - soft
+        t = ROW_TAU * s + i
+        mean = (b[t] + b[t + s] + b[t + 2 * s]) * (1.0 / 3.0)
+        b[t] -= soft * (b[t] - mean)
+        b[t + s] -= soft * (b[t + s] - mean)
+        b[t + 2 * s] -= soft * (b[t + 2 * s] - mean)
+        b[t + 3 * s] -= soft * b[t + 3 * s]
+        b[t + 4 * s] -= soft * b[t + 4 * s]
+        b[t + 5 * s] -= soft * b[t + 5 * s]
+        b[ROW_ENERGY * s + i] = total + okf * v0 * dm * (
+            z * erf_z - (1.0 - gauss) * INV_SQRT_PI
+        )
+
+
 @nb.njit(cache=True, inline="always")
 def _isochoric_cauchy_green(g: tuple, j23: float) -> tuple:
     """Cbar = J^-2/3 F^T F of F (row-major) and j23 = J^-2/3: 00 11 22 01 12 02."""
@@ -469,7 +539,8 @@ def _add_pushed_forward(
     b: np.ndarray, i: int, g: tuple, h00: float, h11: float, h22: float, h01: float, h12: float,
     h02: float,
 ) -> tuple:
-    """A branch's Kirchhoff stress dev(F h F^T) of its overstress h, added to lane i's ROW_TAU;
+    """A branch's Kirchhoff stress eta dev(F h F^T) of its overstress h, with the stress
+    softening's factor eta (ROW_SOFTENING, 1 without softening), added to lane i's ROW_TAU;
     returns it (00 11 22 01 12 02)."""
     s = ROW_STRIDE
     f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
@@ -488,10 +559,14 @@ def _add_pushed_forward(
     v01 = m00 * f10 + m01 * f11 + m02 * f12
     v12 = m10 * f20 + m11 * f21 + m12 * f22
     v02 = m00 * f20 + m01 * f21 + m02 * f22
+    eta = b[ROW_SOFTENING * s + i]
     tr = (v00 + v11 + v22) / 3.0
-    v00 -= tr
-    v11 -= tr
-    v22 -= tr
+    v00 = eta * (v00 - tr)
+    v11 = eta * (v11 - tr)
+    v22 = eta * (v22 - tr)
+    v01 *= eta
+    v12 *= eta
+    v02 *= eta
     t = ROW_TAU * s + i
     b[t] += v00
     b[t + s] += v11
@@ -758,6 +833,8 @@ def element_forces(
     dt_over_tau2: float,
     g3: float,
     dt_over_tau3: float,
+    mullins_damage: float,
+    mullins_energy_pa: float,
     f: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
@@ -783,7 +860,9 @@ def element_forces(
     branch's work over the step that just ended is exact to second order. ``series_state``
     (:func:`series_array`) carries a Prony series' second and third branches (linear, shear
     moduli ``g2``, ``g3``, ``dt_over_tau2 = dt / tau2``, ``dt_over_tau3``), in parallel with the
-    first: empty when the skin has none. Returns (strain
+    first: empty when the skin has none. ``mullins_damage`` d > 0 softens the elastic stress
+    (Ogden-Roxburgh, energy scale ``mullins_energy_pa`` m, :func:`_mullins_pass`; 0 = none).
+    Returns (strain
     energy J, hourglass energy J, that work J, smallest element J). A non-positive smallest J
     means an inverted element (its forces are left out); the caller stops the run.
     """
@@ -791,6 +870,7 @@ def element_forces(
     series = series_state.shape[0] > 0
     visc = g_relax > 0.0 or series
     power_law = flow_exponent != 1.0
+    mullins = mullins_damage > 0.0
     e2 = math.exp(-dt_over_tau2)
     eh2 = math.exp(-0.5 * dt_over_tau2)
     e3 = math.exp(-dt_over_tau3)
@@ -809,6 +889,8 @@ def element_forces(
                 for k in range(3):
                     b[(ROW_X + 3 * a + k) * s + e - first] = x[n, k]
         _elastic_pass(b, c10, c01, bulk)
+        if mullins:
+            _mullins_pass(b, bulk, mullins_damage, mullins_energy_pa)
         if visc:
             if power_law:
                 _power_law_decay(b, flow_exponent, dt_over_tau)

@@ -107,7 +107,8 @@ def run_steps(
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
     ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m, G2, dt/tau2, G3,
-    dt/tau3, surface layer damping time c_s / k_s); ``series_state`` the Prony series' second
+    dt/tau3, surface layer damping time c_s / k_s, stress softening's damage d and energy
+    scale m); ``series_state`` the Prony series' second
     and third branches (empty if none).
     ``contact`` is the penalty or surface layer of its points or the kinematic rigid wall of its
     nodes (:class:`ContactArrays`), ``core`` the rigid core (:class:`CoreArrays`).
@@ -130,6 +131,8 @@ def run_steps(
     g3 = material[9]
     dt_over_tau3 = material[10]
     layer_tau = material[11]
+    mullins_damage = material[12]
+    mullins_energy_pa = material[13]
     decay = math.exp(-dt_over_tau)
     half_decay = math.exp(-0.5 * dt_over_tau)
     m_rb = rb_param[R_MASS]
@@ -173,6 +176,8 @@ def run_steps(
             dt_over_tau2,
             g3,
             dt_over_tau3,
+            mullins_damage,
+            mullins_energy_pa,
             f,
         )
         if j_min < acc[A_JMIN]:

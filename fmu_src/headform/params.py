@@ -79,6 +79,9 @@ RANGES: dict[str, tuple[float, float]] = {
     "skin_relaxation_time_2_s": (1e-6, 10.0),
     "skin_relaxation_modulus_3_pa": (0.0, 1e8),
     "skin_relaxation_time_3_s": (1e-6, 10.0),
+    "skin_mullins_damage": (0.0, 0.95),
+    "skin_mullins_energy_pa": (1.0, 1e8),
+    "skin_mullins_preconditioning_pa": (0.0, 1e8),
     "friction_coefficient": (0.0, 2.0),
     "mesh_level": (1, 4),
     "mesh_divisions": (0, 60),
@@ -107,6 +110,7 @@ diameter_m - core_diameter_m in SKIN_DIAMETER_EXCESS_M, |offsets| <= OFFSET_PER_
 core_diameter_m, the inertia triangle rule, skin_bulk_modulus_pa >= 2 x shear modulus, Drucker
 stability of (skin_c10_pa, skin_c01_pa), mesh_divisions 0 or an even 4..60, mesh_side_rows
 at most half the divisions,
+skin_mullins_damage 0 unless skin_c10_pa and skin_c01_pa are >= 0,
 contact_stiffness_factor 0 or at least PENALTY_FACTOR_MIN, surface_layer_stiffness_pa_per_m 0
 or at least SURFACE_LAYER_STIFFNESS_MIN_PA_PER_M, and a surface layer (or its damping) only with
 contact_stiffness_factor 0."""
@@ -158,6 +162,16 @@ class HeadformParams:
     skin_relaxation_modulus_3_pa: float = 0.0
     """Shear modulus of a third, linear Prony branch (0 = none)."""
     skin_relaxation_time_3_s: float = 1.0e-2
+    skin_mullins_damage: float = 0.0
+    """Stress softening (the Mullins effect, Ogden-Roxburgh's pseudo-elastic law): the largest
+    fraction d = 1/r of the isochoric elastic stress removed once the skin unloads below the
+    largest strain energy it has seen (headform.material); 0 = none, the default."""
+    skin_mullins_energy_pa: float = 1.0e4
+    """Ogden-Roxburgh's energy scale m (J/m^3): the softening is full once the isochoric energy
+    density falls this far below its largest value; used only with skin_mullins_damage > 0."""
+    skin_mullins_preconditioning_pa: float = 0.0
+    """The largest isochoric energy density (J/m^3) the skin has seen before this drop, the same
+    everywhere (0 = a virgin skin): a skin conditioned by earlier impacts starts softened."""
     friction_coefficient: float = 0.41
     mesh_level: int = 1
     mesh_divisions: int = 14
@@ -239,9 +253,19 @@ class HeadformParams:
             "skin_relaxation_time_2_s",
             "skin_relaxation_modulus_3_pa",
             "skin_relaxation_time_3_s",
+            "skin_mullins_damage",
+            "skin_mullins_energy_pa",
+            "skin_mullins_preconditioning_pa",
             "friction_coefficient",
         ):
             _check_table(name, getattr(self, name))
+        if self.skin_mullins_damage > 0.0 and min(self.skin_c10_pa, self.skin_c01_pa) < 0.0:
+            raise InvalidParameterError(
+                "skin_mullins_damage",
+                self.skin_mullins_damage,
+                "0 unless skin_c10_pa and skin_c01_pa are both >= 0 (the softening needs an "
+                "isochoric energy that is never negative)",
+            )
         _check_integer("mesh_level", self.mesh_level)
         divisions = self.mesh_divisions
         _check_integer("mesh_divisions", divisions)

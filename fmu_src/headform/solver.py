@@ -293,7 +293,9 @@ class Simulation:
             "f_tan": np.zeros((pt_nodes.shape[0], 2)),
             "node_layer": np.zeros((mesh.n_nodes if damped_layer else 0, 2)),
             "elem": with_hourglass_stiffness(
-                geometry.elem, hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient)
+                geometry.elem,
+                hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient),
+                p.skin_mullins_preconditioning_pa,
             ),
             "series": series_array(
                 mesh.n_elements,
@@ -333,6 +335,8 @@ class Simulation:
                     p.skin_relaxation_modulus_3_pa,
                     self.dt_s / p.skin_relaxation_time_3_s,
                     layer_tau,
+                    p.skin_mullins_damage,
+                    p.skin_mullins_energy_pa,
                 ]
             ),  # fmt: skip
             "rb_inv_inertia": np.linalg.inv(rb.inertia_body_kg_m2),

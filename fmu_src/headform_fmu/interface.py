@@ -415,6 +415,14 @@ VARIABLES: tuple[Variable, ...] = (
        "interface law, in place of the rigid wall; 0 = none (needs contact_stiffness_factor 0)"),
     _p("surface_layer_damping_pa_s_per_m", "Pa.s/m", _HF.surface_layer_damping_pa_s_per_m,
        "Surface layer's damping per unit area (the layer pushes, never pulls); 0 = none"),
+    _p("skin_mullins_damage", "1", _HF.skin_mullins_damage,
+       "Stress softening of the skin (Mullins effect, Ogden-Roxburgh): the largest fraction "
+       "1/r of its isochoric stress removed below the largest strain energy seen; 0 = none"),
+    _p("skin_mullins_energy_pa", "Pa", _HF.skin_mullins_energy_pa,
+       "Ogden-Roxburgh energy scale m of the skin's stress softening (J/m^3 = Pa)"),
+    _p("skin_mullins_preconditioning_pa", "Pa", _HF.skin_mullins_preconditioning_pa,
+       "Largest isochoric strain energy density the skin saw before this drop, the same "
+       "everywhere (J/m^3 = Pa); 0 = a virgin skin"),
 )
 """Every variable, in value-reference order."""
 

@@ -155,6 +155,23 @@ def _prony_layer(values: dict[str, float]) -> dict[str, float]:
     return {**_layer(values), **_prony(values)}
 
 
+D_MULLINS = Constant("skin_mullins_damage", "-", 0.3, 0.02, 0.9)
+M_MULLINS = Constant("skin_mullins_energy_pa", "Pa", 2.0e4, 1.0e3, 1.0e6)
+"""Ogden-Roxburgh's damage d = 1/r (up to 0.9: r >= 1.1) and energy scale m (J/m^3; the
+isochoric energy density of the seed's skin reaches 1.3e5 at 376 mm, 2.8e5 at 950 mm)."""
+
+
+def _prony_mullins(values: dict[str, float]) -> dict[str, float]:
+    """One linear Prony branch and the stress softening of a virgin skin (recovered between
+    drops)."""
+    return {
+        **_prony(values),
+        "skin_mullins_damage": values["skin_mullins_damage"],
+        "skin_mullins_energy_pa": values["skin_mullins_energy_pa"],
+        "skin_mullins_preconditioning_pa": 0.0,
+    }
+
+
 def _compressible(values: dict[str, float]) -> dict[str, float]:
     """Mooney-Rivlin with the seed's C01/C10 ratio scaled by ``shear_scale`` and the bulk modulus
     from the Poisson ratio of the instantaneous shear modulus 2 (C10 + C01) + G1."""
@@ -195,6 +212,14 @@ LAWS: dict[str, SkinLaw] = {
             "relaxation times 0.05 / 0.7 / 10 ms, their three shear moduli fitted",
             (G1, G2, G3),
             _series,
+        ),
+        SkinLaw(
+            "mooney_rivlin_prony_mullins",
+            "the seed's Mooney-Rivlin + one linear Prony branch (G1, tau), the whole isochoric "
+            "stress softened below the largest strain energy seen (Ogden-Roxburgh's Mullins "
+            "law: damage d, energy scale m), a virgin skin at every drop",
+            (G1, TAU, D_MULLINS, M_MULLINS),
+            _prony_mullins,
         ),
         SkinLaw(
             "mooney_rivlin_surface_layer",
