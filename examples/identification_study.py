@@ -35,6 +35,7 @@ CANDIDATES: tuple[tuple[str, bool], ...] = (
     ("mooney_rivlin_power_law_flow", True),
     ("compressible_mooney_rivlin_prony", True),
     ("mooney_rivlin_prony_series", True),
+    ("mooney_rivlin_prony_mullins", True),
     ("mooney_rivlin_surface_layer", True),
     ("mooney_rivlin_prony_surface_layer", True),
 )
