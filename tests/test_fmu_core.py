@@ -370,6 +370,21 @@ def test_a_surface_layer_set_through_the_fmu_is_the_solvers() -> None:
     assert sim.history[:, itg.H_AZ].max() < 0.95 * wall.history[:, itg.H_AZ].max()
 
 
+def test_an_unbonded_softening_skin_set_through_the_fmu_is_the_solvers() -> None:
+    """The unbonded skin (an integer) and the stress softening (reals) reach the solver: the
+    FMU's drop is the direct solver's, step for step; an integer out of 0..1 is refused."""
+    reals = {"skin_core_friction_coefficient": 0.2, "skin_mullins_damage": 0.3,
+             "skin_mullins_energy_pa": 3e4}  # fmt: skip
+    core, log = make_core(reals, {"skin_bonded": 0})
+    run(core, 1e-3, 0.012)
+    assert not log.errors()
+    sim = Simulation(preset("adult", skin_bonded=0, **reals), DropConditions())
+    sim.advance_to(0.012)
+    assert np.array_equal(core._sim.history, sim.history)
+    bad, bad_log = make_core(ints={"skin_bonded": 3})
+    assert bad_log.errors() and "skin_bonded" in " ".join(bad_log.errors())
+
+
 def test_moving_plate_extrapolates_the_input_from_the_communication_point() -> None:
     """A plate moving at constant speed: same samples for any communication step."""
     histories = []

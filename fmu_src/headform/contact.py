@@ -31,6 +31,11 @@ their areas) are lumped at their nodes by the points' weights and integrated imp
 damper pulls at most as hard as its points push (the node's layer force stays >= 0). Friction
 on a layer is the points' elastic-slip law above, its Coulomb limit mu times their elastic
 pressure (the dampers' force, nodal, does not raise it).
+
+Unbonded skin: the skin's inner nodes may instead rest on the rigid core without being bonded
+to it (:func:`core_contact`, the same kinematic constraint as the wall's on the core's sphere:
+a node may not enter it, may leave it freely, and slides on it with Coulomb friction); the rim
+stays held.
 """
 
 from __future__ import annotations
@@ -304,3 +309,98 @@ def surface_points(
         area[k::4] = np.linalg.norm(np.cross(t1, t2), axis=1)
         offset[k::4] = sphere_radius_m - np.linalg.norm(pos, axis=1)
     return nodes.astype(np.int64), weights, offset, area
+
+
+@nb.njit(cache=True)
+def core_contact(
+    x: np.ndarray,
+    v: np.ndarray,
+    f: np.ndarray,
+    mass: np.ndarray,
+    nodes: np.ndarray,
+    centre_pred_m: np.ndarray,
+    centre_v_m_per_s: np.ndarray,
+    omega: np.ndarray,
+    cg_m: np.ndarray,
+    radius_m: float,
+    mu: float,
+    g0: float,
+    dt: float,
+    kick: float,
+    half: float,
+    out: np.ndarray,
+) -> float:
+    """Kinematic contact of an unbonded skin's inner ``nodes`` with the rigid core's sphere
+    (radius ``radius_m``, centre ``centre_pred_m`` at ``t + dt`` without the contact's
+    reaction): add to ``f`` the forces that put every node that would enter the
+    sphere at ``t + dt`` onto it (radially), with Coulomb friction against the core's surface
+    velocity (``centre_v_m_per_s`` + ``omega`` x the lever from the centre): stick if the force
+    that cancels the node's tangential velocity relative to the surface is within ``mu`` times
+    its normal force, else slip at ``mu f_n``. A node outside the sphere feels nothing (the skin
+    may lift off the core). The core's reaction (minus the sum of the forces, and their moment
+    about the core's CG ``cg_m``, applied at the nodes) is written to ``out``
+    (force x y z, torque x y z). Returns the power of the forces on the nodes at their velocities
+    at t (``v + half f / m``, as the integrator's kinetic energy); with the reaction's power on
+    the core it is minus the energy the contact dissipates (landing and slip)."""
+    c = dt * kick
+    for k in range(6):
+        out[k] = 0.0
+    power = 0.0
+    for i in range(nodes.shape[0]):
+        n = nodes[i]
+        m = mass[n]
+        inv_m = 1.0 / m
+        vx = v[n, 0] + kick * f[n, 0] * inv_m
+        vy = v[n, 1] + kick * f[n, 1] * inv_m
+        vz = v[n, 2] + kick * (f[n, 2] * inv_m - g0)
+        rx = x[n, 0] + dt * vx - centre_pred_m[0]
+        ry = x[n, 1] + dt * vy - centre_pred_m[1]
+        rz = x[n, 2] + dt * vz - centre_pred_m[2]
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if not d < radius_m:
+            continue
+        nx = rx / d
+        ny = ry / d
+        nz = rz / d
+        fc = m * (radius_m - d) / c
+        # the node's velocity after the normal force, relative to the core's surface there
+        lx = radius_m * nx
+        ly = radius_m * ny
+        lz = radius_m * nz
+        ux = vx + kick * fc * nx * inv_m - (centre_v_m_per_s[0] + omega[1] * lz - omega[2] * ly)
+        uy = vy + kick * fc * ny * inv_m - (centre_v_m_per_s[1] + omega[2] * lx - omega[0] * lz)
+        uz = vz + kick * fc * nz * inv_m - (centre_v_m_per_s[2] + omega[0] * ly - omega[1] * lx)
+        un = ux * nx + uy * ny + uz * nz
+        tx = -m * (ux - un * nx) / kick
+        ty = -m * (uy - un * ny) / kick
+        tz = -m * (uz - un * nz) / kick
+        t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
+        limit = mu * fc
+        if t_norm > limit:
+            scale = limit / t_norm
+            tx *= scale
+            ty *= scale
+            tz *= scale
+        gx = fc * nx + tx
+        gy = fc * ny + ty
+        gz = fc * nz + tz
+        f[n, 0] += gx
+        f[n, 1] += gy
+        f[n, 2] += gz
+        power += (
+            gx * (v[n, 0] + half * f[n, 0] * inv_m)
+            + gy * (v[n, 1] + half * f[n, 1] * inv_m)
+            + gz * (v[n, 2] + half * (f[n, 2] * inv_m - g0))
+        )
+        # the reaction on the core, applied where the node is (so that the pair exerts no net
+        # moment and angular momentum is kept exactly), its moment about the CG
+        px = x[n, 0] - cg_m[0]
+        py = x[n, 1] - cg_m[1]
+        pz = x[n, 2] - cg_m[2]
+        out[0] -= gx
+        out[1] -= gy
+        out[2] -= gz
+        out[3] -= py * gz - pz * gy
+        out[4] -= pz * gx - px * gz
+        out[5] -= px * gy - py * gx
+    return power

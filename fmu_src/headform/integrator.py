@@ -4,7 +4,9 @@ One call advances ``n_steps`` fixed steps. Step k evaluates all forces at the po
 ``t_k`` (velocities at ``t_k - dt/2`` for friction), records sample k, then kicks the
 velocities to ``t_k + dt/2`` and drifts the positions to ``t_{k+1}``. The very first step kicks by
 ``dt/2`` only (velocities start at ``t_0``). Inner skin nodes are slaved to the rigid core: their
-positions follow the core, their forces become the core's force and torque. The
+positions follow the core, their forces become the core's force and torque (an unbonded skin's
+only at the rim; its other inner nodes are free and rest on the core through
+:func:`headform.contact.core_contact`, whose reaction the core takes). The
 core's attitude is a unit quaternion advanced with the mid-step angular velocity
 ``omega = R I^-1 R^T L`` of the world angular momentum ``L`` (|L| exactly conserved without
 torque).
@@ -18,7 +20,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from headform.contact import layer_dampers, plane_contact, rigid_wall
+from headform.contact import core_contact, layer_dampers, plane_contact, rigid_wall
 from headform.element import element_forces
 from headform.params import G_UNIT_M_PER_S2
 from headform.rigid import quat_rotate_by, quat_to_matrix, rotate, rotate_back, world_omega
@@ -36,10 +38,12 @@ A_VISC, A_FRIC, A_PLATE, A_FIRST, A_E0, A_JMIN, A_STATUS = 0, 1, 2, 3, 4, 5, 6
 A_SUP_U, A_SUP_V, A_SUP_DISS = 7, 8, 9
 A_FN_PREV, A_ZP_PREV = 10, 11
 A_CONTACT_DISS, A_WALL_P_PREV = 12, 13  # energy lost at the wall's landings or in a layer
-N_ACC = 14
+A_CORE_P_PREV = 14  # an unbonded skin's loss on the core at the previous step (W)
+N_ACC = 15
 
 # slots of the rigid-body parameter array
 R_MASS, R_GRAV, R_DT, R_SUP_K, R_SUP_C, R_SUP_M = 0, 1, 2, 3, 4, 5
+R_CORE_RADIUS, R_CORE_MU = 6, 7  # the core's sphere, an unbonded skin's friction on it
 
 
 class ContactArrays(NamedTuple):
@@ -59,8 +63,10 @@ class ContactArrays(NamedTuple):
 
 class CoreArrays(NamedTuple):
     """The rigid core: position of the CG, velocity, attitude quaternion, world angular
-    momentum, the body inertia's inverse, ``param`` (mass, g, dt, support k, c, mass), the
-    accelerometer's and the sphere centre's offsets from the CG (body frame)."""
+    momentum, the body inertia's inverse, ``param`` (mass, g, dt, support k, c, mass, the
+    core's radius, an unbonded skin's friction coefficient on it), the accelerometer's and the
+    sphere centre's offsets from the CG (body frame), and an unbonded skin's inner nodes that
+    rest on the core (:func:`headform.contact.core_contact`; empty for a bonded skin)."""
 
     pos: np.ndarray
     vel: np.ndarray
@@ -70,14 +76,19 @@ class CoreArrays(NamedTuple):
     param: np.ndarray
     accel_r: np.ndarray
     centre_r: np.ndarray
+    skin_nodes: np.ndarray
 
 
 class Scratch(NamedTuple):
-    """Work arrays of one step: a rotation matrix, a vector and a quaternion."""
+    """Work arrays of one step: a rotation matrix, a vector, a quaternion, and the core
+    contact's (the sphere's predicted centre, its velocity, the core's angular velocity, 3
+    each; the reaction's force and torque)."""
 
     rot: np.ndarray
     vec: np.ndarray
     q: np.ndarray
+    core: np.ndarray
+    reaction: np.ndarray
 
 
 @nb.njit(cache=True)
@@ -117,8 +128,11 @@ def run_steps(
     ``acc[A_STATUS]`` set to 1 or 2).
     """
     pt_nodes, pt_weights, pt_offset, k_contact, f_tan, wall_nodes, node_layer = contact
-    rb_pos, rb_vel, rb_q, rb_mom, rb_inv_inertia, rb_param, accel_r, centre_r = core
-    scratch_rot, scratch_vec, scratch_q = scratch
+    rb_pos, rb_vel, rb_q, rb_mom, rb_inv_inertia, rb_param, accel_r, centre_r, skin_nodes = core
+    scratch_rot, scratch_vec, scratch_q, scratch_core, reaction = scratch
+    unbonded = skin_nodes.shape[0] > 0
+    core_radius = rb_param[R_CORE_RADIUS]
+    core_mu = rb_param[R_CORE_MU]
     c10 = material[0]
     c01 = material[1]
     bulk = material[2]
@@ -210,6 +224,24 @@ def run_steps(
                 x, v, f, mass, wall_nodes, mu, g0, dt, kick, half, z_free, plate_mass
             )
             d_fric = p_slip * dt
+        p_core_nodes = 0.0
+        if unbonded:
+            # the core's sphere at t + dt without the reaction (velocities at t - dt/2)
+            centre_pred = scratch_core[0:3]
+            v_centre = scratch_core[3:6]
+            w_half = scratch_core[6:9]
+            world_omega(rot, rb_inv_inertia, rb_mom, w_half)
+            rc0, rc1, rc2 = rotate(rot, centre_r[0], centre_r[1], centre_r[2])
+            v_centre[0] = rb_vel[0] + w_half[1] * rc2 - w_half[2] * rc1
+            v_centre[1] = rb_vel[1] + w_half[2] * rc0 - w_half[0] * rc2
+            v_centre[2] = rb_vel[2] + w_half[0] * rc1 - w_half[1] * rc0
+            centre_pred[0] = rb_pos[0] + rc0 + dt * v_centre[0]
+            centre_pred[1] = rb_pos[1] + rc1 + dt * v_centre[1]
+            centre_pred[2] = rb_pos[2] + rc2 + dt * v_centre[2]
+            p_core_nodes = core_contact(
+                x, v, f, mass, skin_nodes, centre_pred, v_centre, w_half, rb_pos,
+                core_radius, core_mu, g0, dt, kick, half, reaction,
+            )  # fmt: skip
         # compliant support: plate mass on a spring-damper, pushed down by the contact force;
         # its acceleration and velocity at t
         sup_a = 0.0
@@ -245,6 +277,13 @@ def run_steps(
             tq0 += r1 * f[n, 2] - r2 * f[n, 1]
             tq1 += r2 * f[n, 0] - r0 * f[n, 2]
             tq2 += r0 * f[n, 1] - r1 * f[n, 0]
+        if unbonded:
+            fr0 += reaction[0]
+            fr1 += reaction[1]
+            fr2 += reaction[2]
+            tq0 += reaction[3]
+            tq1 += reaction[4]
+            tq2 += reaction[5]
         # state at t_k: velocities and angular momentum
         a0 = fr0 / m_rb
         a1 = fr1 / m_rb
@@ -273,6 +312,15 @@ def run_steps(
         al0 = omega[0]
         al1 = omega[1]
         al2 = omega[2]
+        if unbonded:
+            # energy the core contact dissipates: minus the power of its forces on the nodes
+            # and of its reaction on the core at t, trapezoidal
+            p_loss = -(p_core_nodes + reaction[0] * vc0 + reaction[1] * vc1 + reaction[2] * vc2
+                       + reaction[3] * w0 + reaction[4] * w1 + reaction[5] * w2)  # fmt: skip
+            if first:
+                acc[A_CORE_P_PREV] = p_loss
+            acc[A_CONTACT_DISS] += 0.5 * (acc[A_CORE_P_PREV] + p_loss) * dt
+            acc[A_CORE_P_PREV] = p_loss
         # accelerometer: specific force a_P - g at the body point accel_r (from the core CG)
         ra0, ra1, ra2 = rotate(rot, accel_r[0], accel_r[1], accel_r[2])
         u0 = w1 * ra2 - w2 * ra1

@@ -32,6 +32,16 @@ bounds its error). For slow impacts at m = 1 the branch is a Kelvin-Voigt dashpo
 MADYMO "general damping coefficient" (30,000 N s/m) has no material meaning;
 ``headform/data/README.md`` relates the two through the energy each dissipates in the
 certification drop.
+
+Stress softening (the Mullins effect, optional) follows Ogden and Roxburgh (1999, Proc. R. Soc.
+Lond. A 455): with W0 the isochoric energy density of the elastic network and W_max its largest
+value so far, the isochoric stress (the elastic network's and the branch's) is multiplied by
+
+    eta = 1 - d erf((W_max - W0) / m)
+
+(d = 1/r, ``skin_mullins_damage``; m, ``skin_mullins_energy_pa``), and the energy density is the
+pseudo-energy ``W0 + d m (z erf z - (1 - exp(-z^2)) / sqrt(pi))``, z = (W_max - W0) / m, whose
+gradient at fixed W_max is the softened stress (``headform.element._mullins_pass``).
 """
 
 from __future__ import annotations

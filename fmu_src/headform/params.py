@@ -83,6 +83,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "skin_mullins_energy_pa": (1.0, 1e8),
     "skin_mullins_preconditioning_pa": (0.0, 1e8),
     "friction_coefficient": (0.0, 2.0),
+    "skin_bonded": (0, 1),
+    "skin_core_friction_coefficient": (0.0, 2.0),
     "mesh_level": (1, 4),
     "mesh_divisions": (0, 60),
     "mesh_layers": (0, 16),
@@ -173,6 +175,13 @@ class HeadformParams:
     """The largest isochoric energy density (J/m^3) the skin has seen before this drop, the same
     everywhere (0 = a virgin skin): a skin conditioned by earlier impacts starts softened."""
     friction_coefficient: float = 0.41
+    skin_bonded: int = 1
+    """1: the skin's inner surface is bonded to the core (the default); 0: it rests on the core,
+    free to slide on it with Coulomb friction (skin_core_friction_coefficient) and to lift off
+    it, its rim held (headform.contact.core_contact)."""
+    skin_core_friction_coefficient: float = 0.3
+    """Coulomb friction of an unbonded skin on the core (vinyl on aluminium); unused when
+    bonded."""
     mesh_level: int = 1
     mesh_divisions: int = 14
     """Quads along an edge of the mesh's pole face, even; 0 = 10 x mesh_level (the seed's mesh
@@ -257,8 +266,10 @@ class HeadformParams:
             "skin_mullins_energy_pa",
             "skin_mullins_preconditioning_pa",
             "friction_coefficient",
+            "skin_core_friction_coefficient",
         ):
             _check_table(name, getattr(self, name))
+        _check_integer("skin_bonded", self.skin_bonded)
         if self.skin_mullins_damage > 0.0 and min(self.skin_c10_pa, self.skin_c01_pa) < 0.0:
             raise InvalidParameterError(
                 "skin_mullins_damage",

@@ -267,8 +267,12 @@ class Simulation:
                 f"<= {k_max:.4g} N/m for a {p.support_mass_kg} kg plate at this time step "
                 "(support period >= 12 steps)",
             )
-        slaved = mesh.inner_nodes.astype(np.int64)
-        free = np.arange(mesh.n_surface_nodes, mesh.n_nodes, dtype=np.int64)
+        # inner nodes: bonded to the core, or (unbonded) resting on it with the rim held
+        inner = mesh.inner_nodes.astype(np.int64)
+        rim = inner[mesh.nodes_m[inner, 2] > -1e-9 * core_r]
+        slaved = inner if p.skin_bonded else rim
+        skin_nodes = inner[:0] if p.skin_bonded else np.setdiff1d(inner, rim)
+        free = np.setdiff1d(np.arange(mesh.n_nodes, dtype=np.int64), slaved)
         rb = core_properties(p, mesh.nodes_m, mass[free], free)
         self.skin_mass_kg = float(mass.sum())
         self.core = rb
@@ -348,10 +352,13 @@ class Simulation:
                     p.support_stiffness_n_per_m,
                     p.support_damping_n_s_per_m,
                     p.support_mass_kg,
+                    core_r,
+                    p.skin_core_friction_coefficient,
                 ]
             ),  # fmt: skip
             "accel_r": np.asarray(p.accel_offset_m, dtype=float) - rb.cg_body_m,
             "centre_r": -rb.cg_body_m,
+            "skin_nodes": skin_nodes,
         }
         # the kernel's named structures: views of the arrays above, updated in place (set_state
         # copies into them), built once
@@ -362,9 +369,11 @@ class Simulation:
         )  # fmt: skip
         self._core = itg.CoreArrays(
             a["rb_pos"], a["rb_vel"], a["rb_q"], a["rb_mom"], c["rb_inv_inertia"],
-            c["rb_param"], c["accel_r"], c["centre_r"],
+            c["rb_param"], c["accel_r"], c["centre_r"], c["skin_nodes"],
         )  # fmt: skip
-        self._scratch = itg.Scratch(np.zeros((3, 3)), np.zeros(3), np.zeros(4))
+        self._scratch = itg.Scratch(
+            np.zeros((3, 3)), np.zeros(3), np.zeros(4), np.zeros(9), np.zeros(6)
+        )
         self.n_samples = 0
         self._reserve(int(math.ceil(cond.duration_s / self.dt_s)) + 2)
 

@@ -423,6 +423,14 @@ VARIABLES: tuple[Variable, ...] = (
     _p("skin_mullins_preconditioning_pa", "Pa", _HF.skin_mullins_preconditioning_pa,
        "Largest isochoric strain energy density the skin saw before this drop, the same "
        "everywhere (J/m^3 = Pa); 0 = a virgin skin"),
+    _int_p(
+        "skin_bonded",
+        "1: the skin's inner surface is bonded to the core (the default); 0: it rests on the "
+        "core, sliding on it with Coulomb friction and free to lift off it, its rim held",
+        _HF.skin_bonded,
+    ),
+    _p("skin_core_friction_coefficient", "1", _HF.skin_core_friction_coefficient,
+       "Coulomb friction coefficient of an unbonded skin on the core"),
 )
 """Every variable, in value-reference order."""
 
