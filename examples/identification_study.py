@@ -36,6 +36,8 @@ CANDIDATES: tuple[tuple[str, bool], ...] = (
     ("compressible_mooney_rivlin_prony", True),
     ("mooney_rivlin_prony_series", True),
     ("mooney_rivlin_prony_mullins", True),
+    ("mooney_rivlin_prony_unbonded", True),
+    ("mooney_rivlin_power_law_unbonded", True),
     ("mooney_rivlin_surface_layer", True),
     ("mooney_rivlin_prony_surface_layer", True),
 )

@@ -848,6 +848,8 @@ SKIN_LAW_FREE: dict[str, EffectParameter] = {
     "skin_mullins_damage": EffectParameter("skin_mullins_damage", 0.45, 0.4),
     "skin_mullins_energy_pa": EffectParameter("skin_mullins_energy_pa", 2.0e4, math.log(10.0),
                                               log=True),
+    "skin_core_friction_coefficient": EffectParameter("skin_core_friction_coefficient", 0.3,
+                                                      math.log(3.0), log=True),
 }
 """The law effects' parameters beyond the relaxation branch's: the flow exponent m 1..4
 (linear, so that m = 1 is exactly reached), the compressible law's shear scale 0.33..3 and
@@ -856,7 +858,7 @@ instantaneous Poisson ratio 0.21..0.45 (around their identification on seed Tabl
 branches; identified with the ground plate on seed Table 5: 6.4 and 0.55 MPa), the surface
 layer's stiffness 1e9..1e11 Pa/m and damping 4e5..4e7 Pa s/m (identified: 7.1e9 / 1.3e7 under
 the elastic skin, 1.9e10 / 3.0e6 under the Prony branch), the stress softening's damage
-0.05..0.85 and energy scale 2e3..2e5 J/m^3."""
+0.05..0.85 and energy scale 2e3..2e5 J/m^3, an unbonded skin's friction on the core 0.1..0.9."""
 SKIN_LAW_BOUNDS_U = {"skin_flow_exponent": (-1.0, 2.0)}
 
 

@@ -172,6 +172,21 @@ def _prony_mullins(values: dict[str, float]) -> dict[str, float]:
     }
 
 
+MU_CORE = Constant("skin_core_friction_coefficient", "-", 0.3, 0.02, 2.0)
+"""Coulomb friction of an unbonded skin on the aluminium core (vinyl on metal, dry: 0.3-0.6;
+lubricated or talced far less)."""
+
+
+def _unbonded(values: dict[str, float]) -> dict[str, float]:
+    """A relaxation branch (linear, or a power law with a flow exponent) in a skin resting on
+    the core, its rim held."""
+    return {
+        **_prony(values),
+        "skin_bonded": 0,
+        "skin_core_friction_coefficient": values["skin_core_friction_coefficient"],
+    }
+
+
 def _compressible(values: dict[str, float]) -> dict[str, float]:
     """Mooney-Rivlin with the seed's C01/C10 ratio scaled by ``shear_scale`` and the bulk modulus
     from the Poisson ratio of the instantaneous shear modulus 2 (C10 + C01) + G1."""
@@ -220,6 +235,20 @@ LAWS: dict[str, SkinLaw] = {
             "law: damage d, energy scale m), a virgin skin at every drop",
             (G1, TAU, D_MULLINS, M_MULLINS),
             _prony_mullins,
+        ),
+        SkinLaw(
+            "mooney_rivlin_prony_unbonded",
+            "the seed's Mooney-Rivlin + one linear Prony branch (G1, tau) in a skin not bonded "
+            "to the core: resting on it, sliding with Coulomb friction (mu_core), rim held",
+            (G1, TAU, MU_CORE),
+            _unbonded,
+        ),
+        SkinLaw(
+            "mooney_rivlin_power_law_unbonded",
+            "the seed's Mooney-Rivlin + the power-law branch (G1, tau0, m) in a skin not bonded "
+            "to the core (mu_core), rim held",
+            (G1, TAU, FLOW, MU_CORE),
+            _unbonded,
         ),
         SkinLaw(
             "mooney_rivlin_surface_layer",
