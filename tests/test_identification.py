@@ -8,12 +8,13 @@ import math
 
 import pytest
 
-from headform.params import InvalidParameterError
+from headform.params import InvalidParameterError, preset
 from headform_lab import identification as ident
 from headform_lab.calibration import stored_calibration
 from headform_lab.seed_data import lab_drops
 
 SEED_MESH = {"mesh_divisions": 0}
+G1_NAME, TAU_NAME = "skin_relaxation_modulus_pa", "skin_relaxation_time_s"
 """The seed's 600-element mesh: half the cost of the default one, enough to test the fits."""
 
 
@@ -41,6 +42,27 @@ def test_ground_plate_damping_ratio_is_that_of_the_plate_on_its_spring() -> None
     c_critical = 2.0 * math.sqrt(p["support_stiffness_n_per_m"] * p["support_mass_kg"])
     assert p["support_damping_n_s_per_m"] == pytest.approx(0.3 * c_critical, rel=1e-12)
     assert p["support_mass_kg"] == ident.GROUND_PLATE_MASS_KG
+
+
+def test_mullins_and_unbonded_laws_set_their_parameters() -> None:
+    """The softening law sets d and m on a virgin skin; the unbonded laws unbond the skin with
+    the fitted friction on the core, with a linear or a power-law branch; all refit G1 and tau
+    on 376 mm."""
+    branch = {"skin_relaxation_modulus_pa": 2e7, "skin_relaxation_time_s": 4e-4}
+    mullins = ident.LAWS["mooney_rivlin_prony_mullins"].params(
+        {**branch, "skin_mullins_damage": 0.2, "skin_mullins_energy_pa": 3e4}
+    )
+    assert mullins["skin_mullins_damage"] == 0.2 and mullins["skin_mullins_energy_pa"] == 3e4
+    assert mullins["skin_mullins_preconditioning_pa"] == 0.0 and mullins["skin_flow_exponent"] == 1
+    for name, flow in (("mooney_rivlin_prony_unbonded", 1.0),
+                       ("mooney_rivlin_power_law_unbonded", 1.7)):  # fmt: skip
+        law = ident.LAWS[name]
+        values = {**branch, "skin_core_friction_coefficient": 0.25, "skin_flow_exponent": flow}
+        p = law.params({k: v for k, v in values.items() if k in {c.name for c in law.constants}})
+        assert p["skin_bonded"] == 0 and p["skin_core_friction_coefficient"] == 0.25
+        assert p["skin_flow_exponent"] == flow
+        assert law.certification_constants == (G1_NAME, TAU_NAME)
+    assert preset("adult", **p).validate().skin_bonded == 0
 
 
 def test_compressible_law_has_the_poisson_ratio_it_is_given() -> None:
