@@ -129,6 +129,22 @@ def test_unbonded_results_converge_in_the_time_step() -> None:
         assert a.hic36 == pytest.approx(b.hic36, rel=3e-3)
 
 
+def test_an_unbonded_skin_needs_the_graded_mesh() -> None:
+    """The sliding skin's discretisation error is larger than the bonded one's: at 950 mm (the
+    power-law branch of the unbonded candidate, mu 0.3) the default 14 x 2 mesh is -6.5 % peak
+    and -10.4 % HIC36 from 28 x 4 (measured; bonded: +0.2 / -0.2 % against 40 x 4), the graded
+    mesh within 0.4 % (measured +0.1 / -0.3 %)."""
+    skin = {"skin_relaxation_modulus_pa": 5.15e7, "skin_relaxation_time_s": 1.13e-3,
+            "skin_flow_exponent": 1.83}  # fmt: skip
+    drop = DropConditions(drop_height_m=0.95)
+    results = {mesh: simulate_drop(preset("adult", mesh=mesh, skin_bonded=0, **skin), drop)
+               for mesh in ("default", "graded", "converged")}  # fmt: skip
+    ref = results["converged"]
+    assert results["graded"].peak_g == pytest.approx(ref.peak_g, rel=0.01)
+    assert results["graded"].hic36 == pytest.approx(ref.hic36, rel=0.01)
+    assert results["default"].hic36 < 0.93 * ref.hic36
+
+
 def test_friction_on_the_core_stiffens_the_skin_toward_the_bonded_one() -> None:
     """A skin that slides on the core is less confined, so softer: at 376 mm the default skin
     gives 162 g frictionless, 185 g at mu 0.3, 228 g at mu 2 and 248 g bonded (its lift-off
