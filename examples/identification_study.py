@@ -1,8 +1,9 @@
 """Which skin law the laboratory drops ask for: the identification protocol on every candidate.
 
-``python examples/identification_study.py [OUT_DIR]`` (about 20 minutes of CPU, on two
-processes) runs :func:`headform_lab.identification.protocol` on every candidate (skin law, set-up
-effect) of :data:`CANDIDATES` and writes ``study.json``, ``study.md`` (a table beside the seed's
+``python examples/identification_study.py [OUT_DIR]`` (about 2.5 hours of CPU, two of them the
+unbonded skin's on the graded mesh; on two processes) runs
+:func:`headform_lab.identification.protocol` on every candidate (skin law, set-up effect, mesh)
+of :data:`CANDIDATES` and writes ``study.json``, ``study.md`` (a table beside the seed's
 laboratory and MADYMO columns) and ``errors.png`` to ``OUT_DIR`` (default
 ``docs/identification``; ``make plots`` regenerates it). The default model's constants
 (``headform/data/calibration.json``) are the full fit of the best candidate, written by
@@ -15,6 +16,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from headform.params import MESHES
 from headform_lab.identification import (
     DEFAULT_LAW,
     GROUND_PLATE,
@@ -28,25 +30,30 @@ from headform_lab.seed_data import lab_drops
 from headform_tools.studies import write_study
 
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "identification"
-CANDIDATES: tuple[tuple[str, bool], ...] = (
-    ("mooney_rivlin_prony", False),
-    ("mooney_rivlin_prony", True),
-    ("mooney_rivlin_power_law_flow", False),
-    ("mooney_rivlin_power_law_flow", True),
-    ("compressible_mooney_rivlin_prony", True),
-    ("mooney_rivlin_prony_series", True),
-    ("mooney_rivlin_prony_mullins", True),
-    ("mooney_rivlin_prony_unbonded", True),
-    ("mooney_rivlin_power_law_unbonded", True),
-    ("mooney_rivlin_surface_layer", True),
-    ("mooney_rivlin_prony_surface_layer", True),
+CANDIDATES: tuple[tuple[str, bool, str], ...] = (
+    ("mooney_rivlin_prony", False, "default"),
+    ("mooney_rivlin_prony", True, "default"),
+    ("mooney_rivlin_power_law_flow", False, "default"),
+    ("mooney_rivlin_power_law_flow", True, "default"),
+    ("compressible_mooney_rivlin_prony", True, "default"),
+    ("mooney_rivlin_prony_series", True, "default"),
+    ("mooney_rivlin_prony_mullins", True, "default"),
+    ("mooney_rivlin_power_law_unbonded", False, "graded"),
+    ("mooney_rivlin_power_law_unbonded", True, "graded"),
+    ("mooney_rivlin_surface_layer", True, "default"),
+    ("mooney_rivlin_prony_surface_layer", True, "default"),
 )
-"""(skin law, with the ground-plate set-up effect on the hand-release drops) of every candidate."""
+"""(skin law, with the ground-plate set-up effect on the hand-release drops, mesh of
+:data:`headform.params.MESHES`) of every candidate. The unbonded skin is identified on the graded
+mesh: on the default mesh its discretisation error reaches 6.5 % / 10 % (docs/verification.md),
+which a fit would absorb; the bonded laws' is at most 2.5 % at the laboratory heights."""
 
 
-def _run(candidate: tuple[str, bool], overrides: dict[str, object]) -> dict[str, object]:
-    name, with_setup = candidate
-    return protocol(name, GROUND_PLATE if with_setup else None, **overrides)
+def _run(candidate: tuple[str, bool, str], overrides: dict[str, object]) -> dict[str, object]:
+    name, with_setup, mesh = candidate
+    mesh_fields = {} if mesh == "default" else dict(MESHES[mesh])
+    result = protocol(name, GROUND_PLATE if with_setup else None, **mesh_fields, **overrides)
+    return {**result, "mesh": mesh}
 
 
 def markdown(study: dict[str, object]) -> str:

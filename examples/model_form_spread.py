@@ -23,7 +23,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from headform.params import DropConditions, preset
+from headform.params import MESHES, DropConditions, preset
 from headform.solver import SimulationError, simulate_drop
 from headform_lab.identification import GROUND_PLATE, LAWS, label, meets_bounds
 from headform_tools.studies import write_study
@@ -40,9 +40,11 @@ STOP_S = 0.04
 
 def _skin(result: dict[str, object], values: dict[str, float]) -> dict[str, float]:
     """The headform parameters of a candidate's constants (set-up constants left out: the
-    ground plate belongs to the laboratory's hand-release drops, not to a pedestrian test)."""
+    ground plate belongs to the laboratory's hand-release drops, not to a pedestrian test), on
+    the mesh it was identified on."""
     skin = {k: v for k, v in values.items() if k not in {c.name for c in GROUND_PLATE.constants}}
-    return LAWS[result["law"]].to_params(skin)
+    mesh = result.get("mesh", "default")
+    return {**(MESHES[mesh] if mesh != "default" else {}), **LAWS[result["law"]].to_params(skin)}
 
 
 def rigid(params: dict[str, float]) -> dict[str, object]:

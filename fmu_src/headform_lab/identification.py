@@ -493,6 +493,11 @@ def meets_bounds(result: dict[str, object]) -> bool:
 
 
 def label(result: dict[str, object]) -> str:
-    """A candidate's name: law + set-up effect."""
-    return result["law"] + (f" + {result['setup_effect']}" if result["setup_effect"] else "")
+    """A candidate's name: law + set-up effect, and its mesh unless the default."""
+    mesh = result.get("mesh", "default")
+    return (
+        result["law"]
+        + (f" + {result['setup_effect']}" if result["setup_effect"] else "")
+        + ("" if mesh == "default" else f" ({mesh} mesh)")
+    )
 
