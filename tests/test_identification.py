@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +16,7 @@ from headform_lab.seed_data import lab_drops
 
 SEED_MESH = {"mesh_divisions": 0}
 G1_NAME, TAU_NAME = "skin_relaxation_modulus_pa", "skin_relaxation_time_s"
+STUDY_PATH = Path(__file__).resolve().parent.parent / "docs" / "identification" / "study.json"
 """The seed's 600-element mesh: half the cost of the default one, enough to test the fits."""
 
 
@@ -197,3 +199,22 @@ def test_meets_bounds_reads_every_fold_and_the_376_only_500_mm_prediction() -> N
     assert not ident.meets_bounds(worse)
     assert ident.label(cal) == "mooney_rivlin_power_law_flow + ground_plate_support"
 
+
+
+def test_the_identification_study_on_file_is_the_study_of_its_candidates() -> None:
+    """docs/identification/study.json holds one result per candidate of the study script, in
+    its order, each with its mesh; the page renders them (an unbonded skin's on the graded
+    mesh, labelled so) and says which meet the bounds."""
+    from example_helpers import import_example
+
+    study_script = import_example("identification_study")
+    study = json.loads(STUDY_PATH.read_text())
+    keys = [(r["law"], r["setup_effect"] is not None, r["mesh"]) for r in study["candidates"]]
+    assert keys == list(study_script.CANDIDATES)
+    page = study_script.markdown(study)
+    assert "| mooney_rivlin_power_law_unbonded + ground_plate_support (graded mesh) | 6 |" in page
+    meets = [ident.label(r) for r in study["candidates"] if ident.meets_bounds(r)]
+    assert meets == [
+        "mooney_rivlin_power_law_flow + ground_plate_support",
+        "mooney_rivlin_power_law_unbonded + ground_plate_support (graded mesh)",
+    ]
