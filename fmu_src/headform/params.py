@@ -166,8 +166,9 @@ class HeadformParams:
     skin_relaxation_time_3_s: float = 1.0e-2
     skin_mullins_damage: float = 0.0
     """Stress softening (the Mullins effect, Ogden-Roxburgh's pseudo-elastic law): the largest
-    fraction d = 1/r of the isochoric elastic stress removed once the skin unloads below the
-    largest strain energy it has seen (headform.material); 0 = none, the default."""
+    fraction d = 1/r of the isochoric stress (the elastic network's and the branches') removed
+    once the skin unloads below the largest strain energy it has seen (headform.material);
+    0 = none, the default."""
     skin_mullins_energy_pa: float = 1.0e4
     """Ogden-Roxburgh's energy scale m (J/m^3): the softening is full once the isochoric energy
     density falls this far below its largest value; used only with skin_mullins_damage > 0."""
