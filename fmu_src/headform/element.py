@@ -154,16 +154,12 @@ BLOCK = N_ROWS * ROW_STRIDE
 
 
 def element_array(
-    bbar: np.ndarray,
-    hx: np.ndarray,
-    vol0: np.ndarray,
-    k_hg: np.ndarray,
-    preconditioning_pa: float = 0.0,
+    bbar: np.ndarray, hx: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
 ) -> np.ndarray:
     """The force kernel's element array at rest: Bbar (ne, 8, 3), hx (ne, 4, 3), V0 and the
-    hourglass stiffness per element, no overstress, Cbar = F = identity, the stress softening's
-    largest isochoric energy density so far ``preconditioning_pa`` (J/m^3); flat, in blocks of
-    LANES elements (padding lanes have V0 = k = 0 and get no force)."""
+    hourglass stiffness per element, no overstress, Cbar = F = identity, a virgin skin (no
+    softening: W_max 0, eta 1); flat, in blocks of LANES elements (padding lanes have V0 = k = 0
+    and get no force)."""
     ne = vol0.shape[0]
     n_blocks = -(-ne // LANES)
     rows = np.zeros((n_blocks * LANES, N_ROWS))
@@ -173,7 +169,6 @@ def element_array(
     rows[:ne, ROW_KHG] = k_hg
     rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
     rows[:, [ROW_FPREV, ROW_FPREV + 4, ROW_FPREV + 8]] = 1.0
-    rows[:, ROW_MULLINS_MAX] = preconditioning_pa
     rows[:, ROW_SOFTENING] = 1.0
     blocks = np.zeros((n_blocks, N_ROWS, ROW_STRIDE))
     blocks[:, :, :LANES] = rows.reshape(n_blocks, LANES, N_ROWS).transpose(0, 2, 1)
@@ -860,8 +855,9 @@ def element_forces(
     branch's work over the step that just ended is exact to second order. ``series_state``
     (:func:`series_array`) carries a Prony series' second and third branches (linear, shear
     moduli ``g2``, ``g3``, ``dt_over_tau2 = dt / tau2``, ``dt_over_tau3``), in parallel with the
-    first: empty when the skin has none. ``mullins_damage`` d > 0 softens the elastic stress
-    (Ogden-Roxburgh, energy scale ``mullins_energy_pa`` m, :func:`_mullins_pass`; 0 = none).
+    first: empty when the skin has none. ``mullins_damage`` d > 0 softens the isochoric stress,
+    the elastic network's and the branches' (Ogden-Roxburgh, energy scale ``mullins_energy_pa``
+    m, :func:`_mullins_pass`; 0 = none).
     Returns (strain
     energy J, hourglass energy J, that work J, smallest element J). A non-positive smallest J
     means an inverted element (its forces are left out); the caller stops the run.
