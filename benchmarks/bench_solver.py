@@ -189,20 +189,16 @@ def drop_profile(repeats: int) -> dict[str, float]:
 
 
 def _kernel_arguments(sim: Simulation, g_relax: float | None) -> list[object]:
-    """Arguments of ``element_forces`` taken by name from the simulation's own arrays."""
-    arrays = {**sim._a, **sim._const}  # the solver's arrays carry the kernel's argument names
-    material = arrays["material"]
-    scalars = {
-        "c10": material[0], "c01": material[1], "bulk": material[2],
-        "g_relax": material[3] if g_relax is None else g_relax,
-        "decay": math.exp(-material[4]), "half_decay": math.exp(-0.5 * material[4]),
-        "flow_exponent": material[6], "dt_over_tau": material[4],
-        "g2": material[7], "dt_over_tau2": material[8], "g3": material[9],
-        "dt_over_tau3": material[10], "series_state": arrays["series"].copy(),
-        "mullins_damage": material[12], "mullins_energy_pa": material[13],
-    }  # fmt: skip
-    names = inspect.signature(element_module.element_forces.py_func).parameters
-    return [scalars[n] if n in scalars else arrays[n].copy() for n in names]
+    """Arguments of ``element_forces`` from the simulation's own arrays and skin constants
+    (with the branch's modulus ``g_relax`` instead of the skin's, if given)."""
+    skin = sim._skin.constants
+    if g_relax is not None:
+        skin = skin._replace(branch=skin.branch._replace(modulus_pa=g_relax))
+    a, c = sim._a, sim._const
+    return [
+        a["x"].copy(), c["conn"].copy(), a["elem"].copy(), skin, a["series"].copy(),
+        a["f"].copy(),
+    ]  # fmt: skip
 
 
 def force_pass_times(repeats: int = 2000) -> dict[str, float]:

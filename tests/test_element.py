@@ -8,7 +8,6 @@ nominal stress times the reference area.
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -16,21 +15,27 @@ import pytest
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
+from headform import lanes, law_branch, law_softening
 from headform.element import (
     HOURGLASS_BASE,
     NATURAL_COORDS,
+    SkinConstants,
     element_array,
     element_forces,
-    erf_and_gauss,
     hourglass_stiffness,
     hourglass_vectors,
     reference_quantities,
-    series_array,
-    vector_exp,
-    vector_log,
 )
-from headform.material import FLOW_REFERENCE_STRESS_PA, uniaxial_nominal_stress_incompressible
+from headform.law_branch import BranchConstants
+from headform.law_series import SeriesConstants, series_array
+from headform.law_softening import SofteningConstants
+from headform.material import (
+    FLOW_REFERENCE_STRESS_PA,
+    ElasticConstants,
+    uniaxial_nominal_stress_incompressible,
+)
 from headform.mesh import build_skin_mesh
+from headform.vector_math import erf_and_gauss, vector_exp, vector_log
 
 C10 = 6.0e4
 C01 = 5.0e5
@@ -45,10 +50,7 @@ FACE_X3 = [4, 5, 6, 7]
 
 
 class Elements:
-    """Reference quantities of a hex set, its per-element state, and calls of the force kernel.
-
-    The kernel is called by argument name, so arguments the kernel adds only need a value here.
-    """
+    """Reference quantities of a hex set, its per-element state, and calls of the force kernel."""
 
     def __init__(self, nodes_m: np.ndarray, hexes: np.ndarray, hourglass_q: float = 0.0) -> None:
         self.nodes_m = nodes_m
@@ -57,7 +59,6 @@ class Elements:
         self.gamma = hourglass_vectors(self.bbar, self.hx)
         self.k_hg = hourglass_stiffness(self.bbar, self.vol0, MU, hourglass_q)
         self.elem = element_array(self.bbar, self.hx, self.vol0, self.k_hg)
-        self.arg_names = list(inspect.signature(element_forces.py_func).parameters)
 
     def forces(
         self,
@@ -74,24 +75,41 @@ class Elements:
         mullins: tuple[float, float] = (0.0, 1.0),
     ) -> tuple[np.ndarray, float, float, float, float]:
         """(nodal internal forces, strain energy, hourglass energy, viscous work term, min J).
-        ``series``: (its state array, G2, dt / tau2, G3, dt / tau3) of a Prony series;
-        ``mullins``: the stress softening's (damage d, energy scale m)."""
+        The branch's ``decay`` and ``half_decay`` are given as such (a linear branch's
+        exp(-dt/tau), exp(-dt/2tau)); ``series``: (its state array, G2, dt / tau2, G3, dt / tau3)
+        of a Prony series; ``mullins``: the stress softening's (damage d, energy scale m)."""
         f = np.zeros_like(x)
         state, g2, r2, g3, r3 = series if series is not None else (np.zeros(0), 0, 0, 0, 0)
-        values = {
-            "x": x, "conn": self.hexes, "elem": self.elem,
-            "c10": c10, "c01": c01, "bulk": bulk, "g_relax": g_relax, "decay": decay,
-            "half_decay": half_decay, "flow_exponent": flow_exponent, "dt_over_tau": dt_over_tau,
-            "series_state": state, "g2": float(g2), "dt_over_tau2": float(r2), "g3": float(g3),
-            "dt_over_tau3": float(r3), "mullins_damage": float(mullins[0]),
-            "mullins_energy_pa": float(mullins[1]), "f": f,
-        }  # fmt: skip
-        w, e_hg, w_visc, j_min = element_forces(*(values[n] for n in self.arg_names))
+        skin = SkinConstants(
+            ElasticConstants(c10, c01, bulk),
+            BranchConstants(g_relax, dt_over_tau, flow_exponent, decay, half_decay),
+            SeriesConstants(float(g2), float(r2), float(g3), float(r3)),
+            SofteningConstants(float(mullins[0]), float(mullins[1])),
+        )
+        w, e_hg, w_visc, j_min = element_forces(x, self.hexes, self.elem, skin, state, f)
         return f, w, e_hg, w_visc, j_min
 
 
 def unit_cube() -> Elements:
     return Elements(UNIT_CUBE, np.arange(8)[None, :])
+
+
+def test_the_shared_rows_and_the_laws_rows_tile_the_block() -> None:
+    """Every row of a block belongs to exactly one owner: the shared rows of headform.lanes,
+    the relaxation branch's state and pass rows, the stress softening's rows."""
+    owners = {**lanes.SHARED_ROWS}
+    owners["branch state"] = law_branch.STATE_ROWS
+    owners["branch pass"] = law_branch.PASS_ROWS
+    owners["softening"] = law_softening.STATE_ROWS
+    rows = sorted(r for block in owners.values() for r in block)
+    assert rows == list(range(lanes.N_ROWS))
+    named = (
+        law_branch.ROW_OVERSTRESS, law_branch.ROW_CBAR + 5, law_branch.ROW_PV + 8,
+        law_branch.ROW_FPREV + 8,
+    )  # fmt: skip
+    assert all(r in law_branch.STATE_ROWS for r in named)
+    assert law_branch.ROW_HALF_DECAY in law_branch.PASS_ROWS
+    assert law_softening.ROW_SOFTENING in law_softening.STATE_ROWS
 
 
 def test_unit_cube_reference_quantities() -> None:

@@ -24,18 +24,39 @@ hourglass force that is linear in ``Bbar`` to ``V0 P``, 12 values per element in
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.core.extending import intrinsic
 
-from headform.material import (
-    FLOW_REFERENCE_STRESS_PA,
-    inverse_cube_root,
-    mooney_rivlin_kirchhoff,
+from headform import law_branch, law_series, law_softening, material
+from headform.lanes import (
+    BLOCK,
+    LANES,
+    N_ROWS,
+    ROW_BBAR,
+    ROW_CUBE_ROOT,
+    ROW_ENERGY,
+    ROW_FORCE,
+    ROW_GRAD,
+    ROW_HOURGLASS,
+    ROW_HX,
+    ROW_JAC,
+    ROW_KHG,
+    ROW_STRIDE,
+    ROW_TAU,
+    ROW_VOL0,
+    ROW_X,
+    inverse,
+    row3,
+    row9,
+    rows_view,
 )
+from headform.law_branch import ROW_VISCOUS, BranchConstants, branch_pass, power_law_decay
+from headform.law_series import SERIES_BLOCK, SERIES_ROW_WORK, SeriesConstants, series_pass
+from headform.law_softening import SofteningConstants, softening_pass
+from headform.material import ElasticConstants, inverse_cube_root, mooney_rivlin_kirchhoff
+from headform.params import HeadformParams
 
 FAST = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """fastmath flags without 'nnan'/'ninf', so NaN checks survive optimisation."""
@@ -113,53 +134,13 @@ def hourglass_vectors(bbar: np.ndarray, hx: np.ndarray) -> np.ndarray:
     return HOURGLASS_BASE[None, :, :] - np.einsum("eki,ebi->ekb", hx, bbar)
 
 
-LANES = 64
-"""Elements per block of the element array: the force kernel's vector loops run over the lanes
-of a block, where every quantity is a contiguous row of LANES values."""
-
-ROW_STRIDE = LANES + 8
-"""Distance of two rows of a block (doubles). Not a power of two: rows 512 bytes apart fall into
-the same 8 of the 64 sets of the L1 cache (with 512-byte rows the one-loop kernel's lane loop
-took 10-25 % longer, measured on a loaded machine)."""
-
-# Rows of a block of the element array. The mesh's reference quantities (read-only), the
-# branch's state between steps and the kernel's per-pass scratch share one array, so that every
-# access of the vector loops is a constant offset from one base (LLVM then needs no run-time
-# alias checks, which it will not emit for this many rows).
-ROW_BBAR = 0  # 24 rows: Bbar_a,i at 3 a + i
-ROW_HX = 24  # 12 rows: hx_k,i at 3 k + i
-ROW_VOL0 = 36
-ROW_KHG = 37  # hourglass stiffness
-ROW_OVERSTRESS = 38  # 6 rows: h 00 11 22 01 12 02
-ROW_CBAR = 44  # 6 rows: Cbar of the previous step, same order
-ROW_PV = 50  # 9 rows: the branch's P of the previous step, row-major
-ROW_FPREV = 59  # 9 rows: F of the previous step, row-major
-# scratch of one pass
-ROW_X = 68  # 24 rows: node positions x_a,i at 3 a + i
-ROW_GRAD = 92  # 9 rows: F, row-major
-ROW_TAU = 101  # 6 rows: Kirchhoff stress 00 11 22 01 12 02 (elastic, then plus the branch's)
-ROW_JAC = 107
-ROW_ENERGY = 108
-ROW_HOURGLASS = 109
-ROW_VISCOUS = 110
-ROW_DECAY = 111  # exp(-dt/tau) of the power-law branch, per element
-ROW_HALF_DECAY = 112  # exp(-dt/2tau)
-ROW_CUBE_ROOT = 113  # J^-1/3
-ROW_FORCE = 114  # 24 rows: element nodal forces at 3 a + i
-ROW_MULLINS_MAX = 138  # the largest isochoric energy density so far (stress softening)
-ROW_SOFTENING = 139  # the stress softening's factor eta of this pass (1 without softening)
-N_ROWS = 140
-BLOCK = N_ROWS * ROW_STRIDE
-"""Doubles per block."""
-
-
 def element_array(
     bbar: np.ndarray, hx: np.ndarray, vol0: np.ndarray, k_hg: np.ndarray
 ) -> np.ndarray:
     """The force kernel's element array at rest: Bbar (ne, 8, 3), hx (ne, 4, 3), V0 and the
-    hourglass stiffness per element, no overstress, Cbar = F = identity, a virgin skin (no
-    softening: W_max 0, eta 1); flat, in blocks of LANES elements (padding lanes have V0 = k = 0
-    and get no force)."""
+    hourglass stiffness per element, and each law's rest state (the branch without overstress,
+    Cbar = F = identity; a virgin skin: no softening); flat, in blocks of LANES elements
+    (padding lanes have V0 = k = 0 and get no force)."""
     ne = vol0.shape[0]
     n_blocks = -(-ne // LANES)
     rows = np.zeros((n_blocks * LANES, N_ROWS))
@@ -167,32 +148,11 @@ def element_array(
     rows[:ne, ROW_HX : ROW_HX + 12] = hx.reshape(ne, 12)
     rows[:ne, ROW_VOL0] = vol0
     rows[:ne, ROW_KHG] = k_hg
-    rows[:, [ROW_CBAR, ROW_CBAR + 1, ROW_CBAR + 2]] = 1.0
-    rows[:, [ROW_FPREV, ROW_FPREV + 4, ROW_FPREV + 8]] = 1.0
-    rows[:, ROW_SOFTENING] = 1.0
+    law_branch.set_rest_state(rows)
+    law_softening.set_rest_state(rows)
     blocks = np.zeros((n_blocks, N_ROWS, ROW_STRIDE))
     blocks[:, :, :LANES] = rows.reshape(n_blocks, LANES, N_ROWS).transpose(0, 2, 1)
     return blocks.ravel()
-
-
-# Rows of a block of the Prony series' array (its second and third branches, linear; the first
-# branch's state stays in the element array): their overstresses and first Piola-Kirchhoff
-# stress between steps, and their work of the pass. A second array in a lane loop costs the
-# loop its vectorisation (LLVM will not check this many rows for aliasing), so only the
-# series' own pass reads it: the default skin's passes are those of one array.
-SERIES_ROW_H2 = 0  # 6 rows: h of the second branch, 00 11 22 01 12 02
-SERIES_ROW_H3 = 6  # 6 rows: h of the third branch
-SERIES_ROW_PV = 12  # 9 rows: the two branches' P of the previous step, row-major
-SERIES_ROW_WORK = 21  # V0 times their work over the step that just ended (scratch)
-SERIES_ROWS = 22
-SERIES_BLOCK = SERIES_ROWS * ROW_STRIDE
-
-
-def series_array(n_elements: int, active: bool) -> np.ndarray:
-    """The Prony series' state at rest (no overstress): blocks of LANES elements like the
-    element array's, or an empty array when the skin has no second or third branch."""
-    n_blocks = -(-n_elements // LANES) if active else 0
-    return np.zeros(n_blocks * SERIES_BLOCK)
 
 
 def with_hourglass_stiffness(
@@ -201,37 +161,19 @@ def with_hourglass_stiffness(
     """A copy of the element array ``elem`` with the hourglass stiffness ``k_hg`` (ne,) and the
     stress softening's largest isochoric energy density so far ``preconditioning_pa``."""
     out = elem.copy()
-    blocks = out.reshape(-1, N_ROWS, ROW_STRIDE)
+    blocks = rows_view(out)
     khg = np.zeros(blocks.shape[0] * LANES)
     khg[: k_hg.shape[0]] = k_hg
     blocks[:, ROW_KHG, :LANES] = khg.reshape(-1, LANES)
-    blocks[:, ROW_MULLINS_MAX, :LANES] = preconditioning_pa
+    law_softening.precondition(out, preconditioning_pa)
     return out
-
-
-@nb.njit(cache=True, inline="always")
-def _row3(b: np.ndarray, i: int, first: int) -> tuple[float, float, float]:
-    """Lane i of rows first, first + 1, first + 2 of a block (a node's x or Bbar)."""
-    s = ROW_STRIDE
-    return b[first * s + i], b[(first + 1) * s + i], b[(first + 2) * s + i]
-
-
-@nb.njit(cache=True, inline="always")
-def _row9(b: np.ndarray, i: int, first: int) -> tuple:
-    """Lane i of the nine rows from first on (a 3x3 tensor, row-major)."""
-    s = ROW_STRIDE
-    r = first * s + i
-    return (
-        b[r], b[r + s], b[r + 2 * s], b[r + 3 * s], b[r + 4 * s], b[r + 5 * s],
-        b[r + 6 * s], b[r + 7 * s], b[r + 8 * s],
-    )  # fmt: skip
 
 
 @nb.njit(cache=True, inline="always")
 def _gradient_node(b: np.ndarray, i: int, a: int, g: tuple) -> tuple:
     """Add node a's x_a (x) Bbar_a to the element mean gradient (row-major 3x3)."""
-    u0, u1, u2 = _row3(b, i, ROW_X + 3 * a)
-    b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
+    u0, u1, u2 = row3(b, i, ROW_X + 3 * a)
+    b0, b1, b2 = row3(b, i, ROW_BBAR + 3 * a)
     return (
         g[0] + u0 * b0, g[1] + u0 * b1, g[2] + u0 * b2,
         g[3] + u1 * b0, g[4] + u1 * b1, g[5] + u1 * b2,
@@ -266,7 +208,7 @@ def _force_node(
     """Node a's internal force (P' Bbar_a)_j + sum_k h_k,a kq_k,j, with p = V0 P - kq hx^T
     (row-major) and q the scaled hourglass displacements kq (k-major, 3 each); h_k,a = +-1."""
     s = ROW_STRIDE
-    b0, b1, b2 = _row3(b, i, ROW_BBAR + 3 * a)
+    b0, b1, b2 = row3(b, i, ROW_BBAR + 3 * a)
     row = (ROW_FORCE + 3 * a) * s + i
     b[row] = p[0] * b0 + p[1] * b1 + p[2] * b2 + (h0 * q[0] + h1 * q[3] + h2 * q[6] + h3 * q[9])
     b[row + s] = (
@@ -275,35 +217,6 @@ def _force_node(
     b[row + 2 * s] = (
         p[6] * b0 + p[7] * b1 + p[8] * b2 + (h0 * q[2] + h1 * q[5] + h2 * q[8] + h3 * q[11])
     )
-
-
-@nb.njit(cache=True, inline="always")
-def _inverse(g: tuple, js: float) -> tuple:
-    """F^-1 (row-major) by cofactors, with js = J (1 for an inverted element)."""
-    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-    inv_j = 1.0 / js
-    return (
-        (f11 * f22 - f12 * f21) * inv_j,
-        (f02 * f21 - f01 * f22) * inv_j,
-        (f01 * f12 - f02 * f11) * inv_j,
-        (f12 * f20 - f10 * f22) * inv_j,
-        (f00 * f22 - f02 * f20) * inv_j,
-        (f02 * f10 - f00 * f12) * inv_j,
-        (f10 * f21 - f11 * f20) * inv_j,
-        (f01 * f20 - f00 * f21) * inv_j,
-        (f00 * f11 - f01 * f10) * inv_j,
-    )
-
-
-@nb.njit(cache=True, inline="always")
-def _branch_work(b: np.ndarray, i: int, k: int, pv: float, grad: float) -> float:
-    """Component k of (P_v(t_n-1) + P_v(t_n)) : (F(t_n) - F(t_n-1)); stores P_v and F of t_n."""
-    kp = (ROW_PV + k) * ROW_STRIDE + i
-    kf = (ROW_FPREV + k) * ROW_STRIDE + i
-    work = (b[kp] + pv) * (grad - b[kf])
-    b[kp] = pv
-    b[kf] = grad
-    return work
 
 
 @nb.njit(cache=True, inline="always")
@@ -355,368 +268,6 @@ def _elastic_pass(b: np.ndarray, c10: float, c01: float, bulk: float) -> None:
         b[ROW_ENERGY * s + i] = b[ROW_VOL0 * s + i] * okf * wd
 
 
-@intrinsic
-def _float_bits(typingctx, x):  # noqa: ANN001, ANN202 (numba's intrinsic protocol)
-    """The IEEE bits of a float64 as an int64 (an LLVM bitcast, which vectorises)."""
-    if x != types.float64:
-        return None
-
-    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
-        return builder.bitcast(args[0], ir.IntType(64))
-
-    return types.int64(types.float64), codegen
-
-
-@intrinsic
-def _bits_float(typingctx, n):  # noqa: ANN001, ANN202
-    """The float64 of the IEEE bits n (int64)."""
-    if n != types.int64:
-        return None
-
-    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
-        return builder.bitcast(args[0], ir.DoubleType())
-
-    return types.float64(types.int64), codegen
-
-
-LN2_HI = 6.93147180369123816490e-01
-"""ln 2 to 32 bits (Cody-Waite split: k LN2_HI is exact for |k| < 2^20)."""
-LN2_LO = 1.90821492927058770002e-10
-"""ln 2 - LN2_HI."""
-MANTISSA_MASK = (1 << 52) - 1
-EXPONENT_ONE = 1023 << 52
-
-
-@nb.njit(cache=True, inline="always")
-def vector_log(y: float) -> float:
-    """ln y for a normal y > 0, with no library call, so that a lane loop calling it vectorises:
-    y = 2^e m with m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s), s = (m - 1) / (m + 1), by its
-    series to s^23 (|s| <= 0.172: truncation below 1e-17). Within 2 ulp of ``math.log``."""
-    bits = _float_bits(y)
-    m = _bits_float((bits & MANTISSA_MASK) | EXPONENT_ONE)
-    e = float((bits >> 52) - 1023)
-    big = m > 1.4142135623730951
-    m = 0.5 * m if big else m
-    e = e + 1.0 if big else e
-    s = (m - 1.0) / (m + 1.0)
-    z = s * s
-    series = 1.0 / 21.0 + z * (1.0 / 23.0)
-    series = 1.0 / 19.0 + z * series
-    series = 1.0 / 17.0 + z * series
-    series = 1.0 / 15.0 + z * series
-    series = 1.0 / 13.0 + z * series
-    series = 1.0 / 11.0 + z * series
-    series = 1.0 / 9.0 + z * series
-    series = 1.0 / 7.0 + z * series
-    series = 1.0 / 5.0 + z * series
-    series = 1.0 / 3.0 + z * series
-    return e * LN2_HI + (e * LN2_LO + 2.0 * s * (1.0 + z * series))
-
-
-@nb.njit(cache=True, inline="always")
-def vector_exp(x: float) -> float:
-    """e^x for |x| <= 700 (clamped there), with no library call: x = k ln 2 + r with |r| <=
-    ln 2 / 2, e^r by its Taylor series to r^13 (truncation below 2e-16), times 2^k built from
-    its bits. Within 2 ulp of ``math.exp``."""
-    x = min(max(x, -700.0), 700.0)
-    k = math.floor(x * 1.4426950408889634 + 0.5)
-    kf = float(k)
-    r = (x - kf * LN2_HI) - kf * LN2_LO
-    p = 1.0 / 479001600.0 + r * (1.0 / 6227020800.0)
-    p = 1.0 / 39916800.0 + r * p
-    p = 1.0 / 3628800.0 + r * p
-    p = 1.0 / 362880.0 + r * p
-    p = 1.0 / 40320.0 + r * p
-    p = 1.0 / 5040.0 + r * p
-    p = 1.0 / 720.0 + r * p
-    p = 1.0 / 120.0 + r * p
-    p = 1.0 / 24.0 + r * p
-    p = 1.0 / 6.0 + r * p
-    p = 0.5 + r * p
-    p = 1.0 + r * (1.0 + r * p)
-    return p * _bits_float((k + 1023) << 52)
-
-
-@nb.njit(cache=True, inline="always")
-def _power_law_decay(b: np.ndarray, flow_exponent: float, dt_over_tau: float) -> None:
-    """exp(-dt/tau) and exp(-dt/2tau) of every lane, with the power-law relaxation time of the
-    previous step's overstress: dt / tau(|h|) = (dt / tau0) (|h| / S_ref)^(m - 1). (A loop of
-    its own: it is long, with long dependency chains; with math.exp and math.log it took 40 us
-    of a 250 us pass.)"""
-    s = ROW_STRIDE
-    scale2 = 1.0 / (FLOW_REFERENCE_STRESS_PA * FLOW_REFERENCE_STRESS_PA)
-    half_m1 = 0.5 * (flow_exponent - 1.0)
-    for i in range(LANES):
-        s2 = 0.0
-        for k in range(6):
-            h = b[(ROW_OVERSTRESS + k) * s + i]
-            s2 += h * h if k < 3 else 2.0 * h * h
-        loaded = s2 > 0.0
-        rate = dt_over_tau * vector_exp(half_m1 * vector_log(s2 * scale2 if loaded else 1.0))
-        e_decay = vector_exp(-rate) if loaded else 1.0
-        b[ROW_DECAY * s + i] = e_decay
-        b[ROW_HALF_DECAY * s + i] = math.sqrt(e_decay)
-
-
-ERF_P = 0.3275911
-ERF_A = (0.254829592, -0.284496736, 1.421413741, -1.453152027, 1.061405429)
-"""Abramowitz and Stegun 7.1.26: erf x = 1 - t (a1 + t (a2 + ... + t a5)) exp(-x^2),
-t = 1 / (1 + p x), for x >= 0 with an error below 1.5e-7."""
-
-INV_SQRT_PI = 0.5641895835477563
-
-
-@nb.njit(cache=True, inline="always")
-def erf_and_gauss(x: float) -> tuple[float, float]:
-    """(erf x, exp(-x^2)) for x >= 0 with no library call (the lane loop vectorises); erf to
-    1.5e-7 (Abramowitz and Stegun 7.1.26) and exactly 0 at x = 0, exp(-x^2) to 2 ulp
-    (:func:`vector_exp`)."""
-    gauss = vector_exp(-x * x)
-    t = 1.0 / (1.0 + ERF_P * x)
-    a1, a2, a3, a4, a5 = ERF_A
-    poly = t * (a1 + t * (a2 + t * (a3 + t * (a4 + t * a5))))
-    return (1.0 - poly * gauss if x > 0.0 else 0.0), gauss
-
-
-@nb.njit(cache=True, inline="always")
-def _mullins_pass(b: np.ndarray, bulk: float, damage: float, energy_pa: float) -> None:
-    """Ogden-Roxburgh stress softening of every lane, before the branches add their stress:
-    eta = 1 - d erf((W_max - W0) / m), with W0 the elastic network's isochoric energy density
-    and W_max the largest so far (ROW_MULLINS_MAX, updated here), into ROW_SOFTENING (the
-    branches' passes scale their stress by it); the elastic isochoric Kirchhoff stress times
-    eta; ROW_ENERGY becomes V0 times the pseudo-energy W0 + d m (z erf z - (1 - exp(-z^2)) /
-    sqrt(pi)) + the volumetric energy, z = (W_max - W0) / m, whose gradient at fixed W_max is
-    the softened stress (the softening's dissipation is the part that never comes back)."""
-    s = ROW_STRIDE
-    inv_m = 1.0 / energy_pa
-    dm = damage * energy_pa
-    for i in range(LANES):
-        v0 = b[ROW_VOL0 * s + i]
-        jac = b[ROW_JAC * s + i]
-        okf = 1.0 if jac > 0.0 and v0 > 0.0 else 0.0
-        total = b[ROW_ENERGY * s + i]
-        w_iso = okf * (total / (v0 if v0 > 0.0 else 1.0) - 0.5 * bulk * (jac - 1.0) ** 2)
-        w_max = max(b[ROW_MULLINS_MAX * s + i], w_iso)
-        b[ROW_MULLINS_MAX * s + i] = w_max
-        z = (w_max - w_iso) * inv_m
-        erf_z, gauss = erf_and_gauss(z)
-        soft = damage * erf_z  # 1 - eta: exactly 0 on the primary curve (z = 0)
-        b[ROW_SOFTENING * s + i] = 1.0 - soft
-        t = ROW_TAU * s + i
-        mean = (b[t] + b[t + s] + b[t + 2 * s]) * (1.0 / 3.0)
-        b[t] -= soft * (b[t] - mean)
-        b[t + s] -= soft * (b[t + s] - mean)
-        b[t + 2 * s] -= soft * (b[t + 2 * s] - mean)
-        b[t + 3 * s] -= soft * b[t + 3 * s]
-        b[t + 4 * s] -= soft * b[t + 4 * s]
-        b[t + 5 * s] -= soft * b[t + 5 * s]
-        b[ROW_ENERGY * s + i] = total + okf * v0 * dm * (
-            z * erf_z - (1.0 - gauss) * INV_SQRT_PI
-        )
-
-
-@nb.njit(cache=True, inline="always")
-def _isochoric_cauchy_green(g: tuple, j23: float) -> tuple:
-    """Cbar = J^-2/3 F^T F of F (row-major) and j23 = J^-2/3: 00 11 22 01 12 02."""
-    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-    return (
-        j23 * (f00 * f00 + f10 * f10 + f20 * f20),
-        j23 * (f01 * f01 + f11 * f11 + f21 * f21),
-        j23 * (f02 * f02 + f12 * f12 + f22 * f22),
-        j23 * (f00 * f01 + f10 * f11 + f20 * f21),
-        j23 * (f01 * f02 + f11 * f12 + f21 * f22),
-        j23 * (f00 * f02 + f10 * f12 + f20 * f22),
-    )
-
-
-@nb.njit(cache=True, inline="always")
-def _add_pushed_forward(
-    b: np.ndarray, i: int, g: tuple, h00: float, h11: float, h22: float, h01: float, h12: float,
-    h02: float,
-) -> tuple:
-    """A branch's Kirchhoff stress eta dev(F h F^T) of its overstress h, with the stress
-    softening's factor eta (ROW_SOFTENING, 1 without softening), added to lane i's ROW_TAU;
-    returns it (00 11 22 01 12 02)."""
-    s = ROW_STRIDE
-    f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-    m00 = f00 * h00 + f01 * h01 + f02 * h02
-    m01 = f00 * h01 + f01 * h11 + f02 * h12
-    m02 = f00 * h02 + f01 * h12 + f02 * h22
-    m10 = f10 * h00 + f11 * h01 + f12 * h02
-    m11 = f10 * h01 + f11 * h11 + f12 * h12
-    m12 = f10 * h02 + f11 * h12 + f12 * h22
-    m20 = f20 * h00 + f21 * h01 + f22 * h02
-    m21 = f20 * h01 + f21 * h11 + f22 * h12
-    m22 = f20 * h02 + f21 * h12 + f22 * h22
-    v00 = m00 * f00 + m01 * f01 + m02 * f02
-    v11 = m10 * f10 + m11 * f11 + m12 * f12
-    v22 = m20 * f20 + m21 * f21 + m22 * f22
-    v01 = m00 * f10 + m01 * f11 + m02 * f12
-    v12 = m10 * f20 + m11 * f21 + m12 * f22
-    v02 = m00 * f20 + m01 * f21 + m02 * f22
-    eta = b[ROW_SOFTENING * s + i]
-    tr = (v00 + v11 + v22) / 3.0
-    v00 = eta * (v00 - tr)
-    v11 = eta * (v11 - tr)
-    v22 = eta * (v22 - tr)
-    v01 *= eta
-    v12 *= eta
-    v02 *= eta
-    t = ROW_TAU * s + i
-    b[t] += v00
-    b[t + s] += v11
-    b[t + 2 * s] += v22
-    b[t + 3 * s] += v01
-    b[t + 4 * s] += v12
-    b[t + 5 * s] += v02
-    return v00, v11, v22, v01, v12, v02
-
-
-@nb.njit(cache=True, inline="always")
-def _first_piola(
-    v00: float, v11: float, v22: float, v01: float, v12: float, v02: float, inv: tuple
-) -> tuple:
-    """P = tau F^-T (row-major) of a symmetric Kirchhoff stress tau and F^-1 (row-major)."""
-    i00, i01, i02, i10, i11, i12, i20, i21, i22 = inv
-    return (
-        v00 * i00 + v01 * i01 + v02 * i02,
-        v00 * i10 + v01 * i11 + v02 * i12,
-        v00 * i20 + v01 * i21 + v02 * i22,
-        v01 * i00 + v11 * i01 + v12 * i02,
-        v01 * i10 + v11 * i11 + v12 * i12,
-        v01 * i20 + v11 * i21 + v12 * i22,
-        v02 * i00 + v12 * i01 + v22 * i02,
-        v02 * i10 + v12 * i11 + v22 * i12,
-        v02 * i20 + v12 * i21 + v22 * i22,
-    )
-
-
-@nb.njit(cache=True, inline="always")
-def _series_update(
-    b: np.ndarray, p: np.ndarray, i: int, k: int, c_k: float, g2: float, e2: float, eh2: float,
-    g3: float, e3: float, eh3: float,
-) -> float:
-    """Component k of the second and third branches' overstress updated from Cbar's change
-    (``c_k`` now, ROW_CBAR before); returns their sum."""
-    s = ROW_STRIDE
-    dc = c_k - b[(ROW_CBAR + k) * s + i]
-    r2 = (SERIES_ROW_H2 + k) * s + i
-    r3 = (SERIES_ROW_H3 + k) * s + i
-    h2 = e2 * p[r2] + eh2 * g2 * dc
-    h3 = e3 * p[r3] + eh3 * g3 * dc
-    p[r2] = h2
-    p[r3] = h3
-    return h2 + h3
-
-
-@nb.njit(cache=True, inline="always")
-def _series_work(b: np.ndarray, p: np.ndarray, i: int, k: int, pv: float, grad: float) -> float:
-    """Component k of (P(t_n-1) + P(t_n)) : (F(t_n) - F(t_n-1)) of the two branches; stores
-    their P of t_n (the first branch's pass stores F)."""
-    kp = (SERIES_ROW_PV + k) * ROW_STRIDE + i
-    work = (p[kp] + pv) * (grad - b[(ROW_FPREV + k) * ROW_STRIDE + i])
-    p[kp] = pv
-    return work
-
-
-@nb.njit(cache=True, inline="always")
-def _series_pass(
-    b: np.ndarray, p: np.ndarray, g2: float, e2: float, eh2: float, g3: float, e3: float,
-    eh3: float,
-) -> None:
-    """The Prony series' second and third branches of every lane (block ``p`` of the series'
-    array): Simo's recursive update of each from the change of Cbar since the last step, their
-    Kirchhoff stress dev(F (h2 + h3) F^T) added to ROW_TAU, and V0 times their work over the
-    step that just ended (as the first branch's, trapezoidal in the stress) in SERIES_ROW_WORK.
-    It runs before the first branch's pass, which then overwrites ROW_CBAR and ROW_FPREV with
-    this step's values (it runs also when G1 is 0)."""
-    s = ROW_STRIDE
-    for i in range(LANES):
-        g = _row9(b, i, ROW_GRAD)
-        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-        jac = b[ROW_JAC * s + i]
-        ok = jac > 0.0
-        inv = _inverse(g, jac if ok else 1.0)
-        v0 = b[ROW_VOL0 * s + i] * (1.0 if ok else 0.0)
-        y = b[ROW_CUBE_ROOT * s + i]
-        j23 = y * y
-        c = _isochoric_cauchy_green(g, j23)
-        h00 = _series_update(b, p, i, 0, c[0], g2, e2, eh2, g3, e3, eh3)
-        h11 = _series_update(b, p, i, 1, c[1], g2, e2, eh2, g3, e3, eh3)
-        h22 = _series_update(b, p, i, 2, c[2], g2, e2, eh2, g3, e3, eh3)
-        h01 = _series_update(b, p, i, 3, c[3], g2, e2, eh2, g3, e3, eh3)
-        h12 = _series_update(b, p, i, 4, c[4], g2, e2, eh2, g3, e3, eh3)
-        h02 = _series_update(b, p, i, 5, c[5], g2, e2, eh2, g3, e3, eh3)
-        v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
-        # P = tau F^-T and its work against the change of F since the last step
-        pv = _first_piola(v00, v11, v22, v01, v12, v02, inv)
-        work = (
-            _series_work(b, p, i, 0, pv[0], f00) + _series_work(b, p, i, 1, pv[1], f01)
-            + _series_work(b, p, i, 2, pv[2], f02) + _series_work(b, p, i, 3, pv[3], f10)
-            + _series_work(b, p, i, 4, pv[4], f11) + _series_work(b, p, i, 5, pv[5], f12)
-            + _series_work(b, p, i, 6, pv[6], f20) + _series_work(b, p, i, 7, pv[7], f21)
-            + _series_work(b, p, i, 8, pv[8], f22)
-        )  # fmt: skip
-        p[SERIES_ROW_WORK * s + i] = 0.5 * v0 * work
-
-
-@nb.njit(cache=True, inline="always")
-def _viscous_pass(
-    b: np.ndarray, g_relax: float, decay: float, half_decay: float, power_law: bool
-) -> None:
-    """The viscoelastic branch of every lane: update its overstress, add its Kirchhoff stress
-    to ROW_TAU and store V0 times its work over the step that just ended in ROW_VISCOUS."""
-    s = ROW_STRIDE
-    for i in range(LANES):
-        g = _row9(b, i, ROW_GRAD)
-        f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
-        jac = b[ROW_JAC * s + i]
-        ok = jac > 0.0
-        js = jac if ok else 1.0
-        okf = 1.0 if ok else 0.0
-        inv = _inverse(g, js)
-        v0 = b[ROW_VOL0 * s + i] * okf
-        # isochoric right Cauchy-Green tensor Cbar = J^-2/3 F^T F
-        y = b[ROW_CUBE_ROOT * s + i]
-        j23 = y * y
-        c00, c11, c22, c01_, c12_, c02_ = _isochoric_cauchy_green(g, j23)
-        # Simo's recursive convolution: h <- exp(-dt/tau) h + exp(-dt/2tau) G1 dCbar
-        e_decay = b[ROW_DECAY * s + i] if power_law else decay
-        e_half = b[ROW_HALF_DECAY * s + i] if power_law else half_decay
-        hg = e_half * g_relax
-        o = ROW_OVERSTRESS * s + i
-        cb = ROW_CBAR * s + i
-        h00 = e_decay * b[o] + hg * (c00 - b[cb])
-        h11 = e_decay * b[o + s] + hg * (c11 - b[cb + s])
-        h22 = e_decay * b[o + 2 * s] + hg * (c22 - b[cb + 2 * s])
-        h01 = e_decay * b[o + 3 * s] + hg * (c01_ - b[cb + 3 * s])
-        h12 = e_decay * b[o + 4 * s] + hg * (c12_ - b[cb + 4 * s])
-        h02 = e_decay * b[o + 5 * s] + hg * (c02_ - b[cb + 5 * s])
-        b[o] = h00
-        b[o + s] = h11
-        b[o + 2 * s] = h22
-        b[o + 3 * s] = h01
-        b[o + 4 * s] = h12
-        b[o + 5 * s] = h02
-        b[cb] = c00
-        b[cb + s] = c11
-        b[cb + 2 * s] = c22
-        b[cb + 3 * s] = c01_
-        b[cb + 4 * s] = c12_
-        b[cb + 5 * s] = c02_
-        # push forward: tau_v = dev(F h F^T)
-        v00, v11, v22, v01, v12, v02 = _add_pushed_forward(b, i, g, h00, h11, h22, h01, h12, h02)
-        # work of the branch over the step that just ended, trapezoidal in the stress:
-        # V0 (P_v(t_n-1) + P_v(t_n)) / 2 : (F(t_n) - F(t_n-1)), with P_v = tau_v F^-T
-        pv = _first_piola(v00, v11, v22, v01, v12, v02, inv)
-        viscous = (
-            _branch_work(b, i, 0, pv[0], f00) + _branch_work(b, i, 1, pv[1], f01)
-            + _branch_work(b, i, 2, pv[2], f02) + _branch_work(b, i, 3, pv[3], f10)
-            + _branch_work(b, i, 4, pv[4], f11) + _branch_work(b, i, 5, pv[5], f12)
-            + _branch_work(b, i, 6, pv[6], f20) + _branch_work(b, i, 7, pv[7], f21)
-            + _branch_work(b, i, 8, pv[8], f22)
-        )  # fmt: skip
-        b[ROW_VISCOUS * s + i] = 0.5 * v0 * viscous
 
 
 @nb.njit(cache=True, inline="always")
@@ -725,12 +276,12 @@ def _force_pass(b: np.ndarray) -> None:
     hourglass energy."""
     s = ROW_STRIDE
     for i in range(LANES):
-        g = _row9(b, i, ROW_GRAD)
+        g = row9(b, i, ROW_GRAD)
         jac = b[ROW_JAC * s + i]
         ok = jac > 0.0
         js = jac if ok else 1.0
         okf = 1.0 if ok else 0.0
-        i00, i01, i02, i10, i11, i12, i20, i21, i22 = _inverse(g, js)
+        i00, i01, i02, i10, i11, i12, i20, i21, i22 = inverse(g, js)
         v0 = b[ROW_VOL0 * s + i] * okf
         t = ROW_TAU * s + i
         t00 = b[t]
@@ -810,58 +361,60 @@ def _force_pass(b: np.ndarray) -> None:
         _force_node(b, i, 7, pg, kq, -1.0, 1.0, -1.0, -1.0)
 
 
+class SkinConstants(NamedTuple):
+    """The skin law's constants as the element kernel takes them, one part per law module: the
+    elastic network (:mod:`headform.material`), the relaxation branch
+    (:mod:`headform.law_branch`), a Prony series' second and third branches
+    (:mod:`headform.law_series`) and the stress softening (:mod:`headform.law_softening`)."""
+
+    elastic: ElasticConstants
+    branch: BranchConstants
+    series: SeriesConstants
+    softening: SofteningConstants
+
+
+def skin_constants(p: HeadformParams, dt_s: float) -> SkinConstants:
+    """The kernel's constants of the headform ``p``'s skin at the solver's step ``dt_s``."""
+    return SkinConstants(
+        material.constants_of(p),
+        law_branch.constants_of(p, dt_s),
+        law_series.constants_of(p, dt_s),
+        law_softening.constants_of(p),
+    )
+
+
 @nb.njit(cache=True, fastmath=FAST, error_model="numpy")
 def element_forces(
     x: np.ndarray,
     conn: np.ndarray,
     elem: np.ndarray,
-    c10: float,
-    c01: float,
-    bulk: float,
-    g_relax: float,
-    decay: float,
-    half_decay: float,
-    flow_exponent: float,
-    dt_over_tau: float,
+    skin: SkinConstants,
     series_state: np.ndarray,
-    g2: float,
-    dt_over_tau2: float,
-    g3: float,
-    dt_over_tau3: float,
-    mullins_damage: float,
-    mullins_energy_pa: float,
     f: np.ndarray,
 ) -> tuple[float, float, float, float]:
     """Add the internal forces of every element to ``f`` (which the caller zeroes).
 
     ``elem`` is the elements' array (:func:`element_array`, kept between steps: it carries the
-    branch's state). Per block of LANES elements: gather the node positions into ``elem``
+    laws' state). Per block of LANES elements: gather the node positions into ``elem``
     (scalar); loops over the lanes with no data-dependent control flow, which LLVM vectorises:
-    the deformation gradient and the elastic stress, the power-law decay (its own ln and exp,
-    :func:`vector_log`, :func:`vector_exp`), the viscoelastic branch, the nodal forces (the
+    the deformation gradient and the elastic stress, the stress softening, the power-law decay,
+    a Prony series' second and third branches, the relaxation branch, the nodal forces (the
     hourglass part from the base vectors and hx, never gamma); scatter the element forces
-    (scalar).
+    (scalar). Each law's pass is its module's (``skin``: :class:`SkinConstants`); a law whose
+    constants switch it off is not called, so the default skin runs only its own passes.
     Separate loops rather than one: the long body of one loop left the core idle on its
     dependency chains, and its many rows missed the L1 cache (measured 10-12 % slower). The
     energies are summed in element order.
 
-    The viscoelastic branch (shear modulus ``g_relax``, ``decay = exp(-dt/tau)``, ``half_decay =
-    exp(-dt/2tau)``) updates its overstress (second Piola-Kirchhoff, ROW_OVERSTRESS) from the
-    change of the isochoric right Cauchy-Green tensor since the last step (ROW_CBAR). With
-    ``flow_exponent`` m != 1 the relaxation time depends on the overstress (power-law flow, see
-    :mod:`headform.material`): the decay is then computed per element from ``dt_over_tau = dt /
-    tau0`` and the overstress of the previous step. ROW_PV and ROW_FPREV keep the branch's
-    first Piola-Kirchhoff stress and the deformation gradient of the previous step, so that the
-    branch's work over the step that just ended is exact to second order. ``series_state``
-    (:func:`series_array`) carries a Prony series' second and third branches (linear, shear
-    moduli ``g2``, ``g3``, ``dt_over_tau2 = dt / tau2``, ``dt_over_tau3``), in parallel with the
-    first: empty when the skin has none. ``mullins_damage`` d > 0 softens the isochoric stress,
-    the elastic network's and the branches' (Ogden-Roxburgh, energy scale ``mullins_energy_pa``
-    m, :func:`_mullins_pass`; 0 = none).
-    Returns (strain
-    energy J, hourglass energy J, that work J, smallest element J). A non-positive smallest J
-    means an inverted element (its forces are left out); the caller stops the run.
+    ``series_state`` (:func:`headform.law_series.series_array`) carries a Prony series' second
+    and third branches: empty when the skin has none. Returns (strain energy J, hourglass energy
+    J, the branches' work over the step that just ended J, smallest element J). A non-positive
+    smallest J means an inverted element (its forces are left out); the caller stops the run.
     """
+    c10, c01, bulk = skin.elastic
+    g_relax, dt_over_tau, flow_exponent, decay, half_decay = skin.branch
+    g2, dt_over_tau2, g3, dt_over_tau3 = skin.series
+    mullins_damage, mullins_energy_pa = skin.softening
     ne = conn.shape[0]
     series = series_state.shape[0] > 0
     visc = g_relax > 0.0 or series
@@ -886,14 +439,14 @@ def element_forces(
                     b[(ROW_X + 3 * a + k) * s + e - first] = x[n, k]
         _elastic_pass(b, c10, c01, bulk)
         if mullins:
-            _mullins_pass(b, bulk, mullins_damage, mullins_energy_pa)
+            softening_pass(b, bulk, mullins_damage, mullins_energy_pa)
         if visc:
             if power_law:
-                _power_law_decay(b, flow_exponent, dt_over_tau)
+                power_law_decay(b, flow_exponent, dt_over_tau)
             if series:
                 p = series_state[blk * SERIES_BLOCK : (blk + 1) * SERIES_BLOCK]
-                _series_pass(b, p, g2, e2, eh2, g3, e3, eh3)
-            _viscous_pass(b, g_relax, decay, half_decay, power_law)
+                series_pass(b, p, g2, e2, eh2, g3, e3, eh3)
+            branch_pass(b, g_relax, decay, half_decay, power_law)
         _force_pass(b)
         for e in range(first, min(first + LANES, ne)):
             i = e - first

@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 
 from headform.contact import core_contact, layer_dampers, plane_contact, rigid_wall
-from headform.element import element_forces
+from headform.element import SkinConstants, element_forces
 from headform.params import G_UNIT_M_PER_S2
 from headform.rigid import quat_rotate_by, quat_to_matrix, rotate, rotate_back, world_omega
 
@@ -46,11 +46,38 @@ R_MASS, R_GRAV, R_DT, R_SUP_K, R_SUP_C, R_SUP_M = 0, 1, 2, 3, 4, 5
 R_CORE_RADIUS, R_CORE_MU = 6, 7  # the core's sphere, an unbonded skin's friction on it
 
 
+class NodeArrays(NamedTuple):
+    """The skin's nodes: positions, velocities and forces (n, 3; the forces are the kernel's
+    work array), lumped masses (n,), the free nodes' ids, the slaved inner nodes' ids and their
+    offsets from the core's CG in the body frame (n_slaved, 3)."""
+
+    x: np.ndarray
+    v: np.ndarray
+    f: np.ndarray
+    mass: np.ndarray
+    free: np.ndarray
+    slaved: np.ndarray
+    slaved_r: np.ndarray
+
+
+class SkinArrays(NamedTuple):
+    """The skin's elements: the hexes' node ids (ne, 8), the element array
+    (:func:`headform.element.element_array`, with the laws' state), the Prony series' array
+    (empty without one) and the law's constants (:class:`headform.element.SkinConstants`)."""
+
+    conn: np.ndarray
+    elem: np.ndarray
+    series_state: np.ndarray
+    constants: SkinConstants
+
+
 class ContactArrays(NamedTuple):
-    """The contact's arrays (:mod:`headform.contact`): the outer faces' points of a penalty or
-    surface layer (nodes, weights, outward offsets, stiffnesses N/m, tangential springs N), the
-    kinematic wall's nodes, and a damped layer's per-node damping and force (one of the points
-    and the wall is empty; ``node_layer`` is empty without a damped layer)."""
+    """The contact with the plate (:mod:`headform.contact`): the outer faces' points of a
+    penalty or surface layer (nodes, weights, outward offsets, stiffnesses N/m, tangential
+    springs N), the kinematic wall's nodes, and a damped layer's per-node damping and force (one
+    of the points and the wall is empty; ``node_layer`` is empty without a damped layer); the
+    Coulomb friction coefficient of skin on plate and a surface layer's damping time c_s / k_s
+    (s; 0 without damping)."""
 
     pt_nodes: np.ndarray
     pt_weights: np.ndarray
@@ -59,6 +86,8 @@ class ContactArrays(NamedTuple):
     f_tan: np.ndarray
     wall_nodes: np.ndarray
     node_layer: np.ndarray
+    friction_coefficient: float
+    layer_damping_time_s: float
 
 
 class CoreArrays(NamedTuple):
@@ -98,18 +127,9 @@ def run_steps(
     plate_z_ref: float,
     plate_vz: float,
     t_ref: float,
-    x: np.ndarray,
-    v: np.ndarray,
-    f: np.ndarray,
-    mass: np.ndarray,
-    free: np.ndarray,
-    slaved: np.ndarray,
-    slaved_r: np.ndarray,
+    nodes: NodeArrays,
+    skin: SkinArrays,
     contact: ContactArrays,
-    conn: np.ndarray,
-    elem: np.ndarray,
-    series_state: np.ndarray,
-    material: np.ndarray,
     core: CoreArrays,
     acc: np.ndarray,
     hist: np.ndarray,
@@ -117,38 +137,24 @@ def run_steps(
 ) -> int:
     """Advance ``n_steps``; write samples ``k0 .. k0 + n_steps - 1`` of ``hist``.
 
-    ``material`` = (C10, C01, K, G1, dt/tau, mu_friction, flow exponent m, G2, dt/tau2, G3,
-    dt/tau3, surface layer damping time c_s / k_s, stress softening's damage d and energy
-    scale m); ``series_state`` the Prony series' second
-    and third branches (empty if none).
+    ``nodes`` are the skin's nodes (:class:`NodeArrays`), ``skin`` its elements, their state
+    and the law's constants (:class:`SkinArrays`).
     ``contact`` is the penalty or surface layer of its points or the kinematic rigid wall of its
     nodes (:class:`ContactArrays`), ``core`` the rigid core (:class:`CoreArrays`).
     Returns the
     number of steps done (fewer if an element inverted or a value became non-finite, with
     ``acc[A_STATUS]`` set to 1 or 2).
     """
-    pt_nodes, pt_weights, pt_offset, k_contact, f_tan, wall_nodes, node_layer = contact
+    x, v, f, mass, free, slaved, slaved_r = nodes
+    conn, elem, series_state, constants = skin
+    pt_nodes, pt_weights, pt_offset, k_contact, f_tan, wall_nodes, node_layer, mu, layer_tau = (
+        contact
+    )
     rb_pos, rb_vel, rb_q, rb_mom, rb_inv_inertia, rb_param, accel_r, centre_r, skin_nodes = core
     scratch_rot, scratch_vec, scratch_q, scratch_core, reaction = scratch
     unbonded = skin_nodes.shape[0] > 0
     core_radius = rb_param[R_CORE_RADIUS]
     core_mu = rb_param[R_CORE_MU]
-    c10 = material[0]
-    c01 = material[1]
-    bulk = material[2]
-    g1 = material[3]
-    dt_over_tau = material[4]
-    mu = material[5]
-    flow_exponent = material[6]
-    g2 = material[7]
-    dt_over_tau2 = material[8]
-    g3 = material[9]
-    dt_over_tau3 = material[10]
-    layer_tau = material[11]
-    mullins_damage = material[12]
-    mullins_energy_pa = material[13]
-    decay = math.exp(-dt_over_tau)
-    half_decay = math.exp(-0.5 * dt_over_tau)
     m_rb = rb_param[R_MASS]
     g0 = rb_param[R_GRAV]
     dt = rb_param[R_DT]
@@ -173,27 +179,7 @@ def run_steps(
             x[n, 1] = rb_pos[1] + r1
             x[n, 2] = rb_pos[2] + r2
         f[:, :] = 0.0
-        w_el, e_hg, w_visc, j_min = element_forces(
-            x,
-            conn,
-            elem,
-            c10,
-            c01,
-            bulk,
-            g1,
-            decay,
-            half_decay,
-            flow_exponent,
-            dt_over_tau,
-            series_state,
-            g2,
-            dt_over_tau2,
-            g3,
-            dt_over_tau3,
-            mullins_damage,
-            mullins_energy_pa,
-            f,
-        )
+        w_el, e_hg, w_visc, j_min = element_forces(x, conn, elem, constants, series_state, f)
         if j_min < acc[A_JMIN]:
             acc[A_JMIN] = j_min
         if not j_min > 0.0:

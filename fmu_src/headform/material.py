@@ -41,17 +41,37 @@ value so far, the isochoric stress (the elastic network's and the branch's) is m
 
 (d = 1/r, ``skin_mullins_damage``; m, ``skin_mullins_energy_pa``), and the energy density is the
 pseudo-energy ``W0 + d m (z erf z - (1 - exp(-z^2)) / sqrt(pi))``, z = (W_max - W0) / m, whose
-gradient at fixed W_max is the softened stress (``headform.element._mullins_pass``).
+gradient at fixed W_max is the softened stress (:mod:`headform.law_softening`).
+
+The element kernel's passes: this module's :func:`mooney_rivlin_kirchhoff` (the elastic network),
+:mod:`headform.law_branch` (the first branch), :mod:`headform.law_series` (a Prony series' second
+and third branches), :mod:`headform.law_softening`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 
+from headform.params import HeadformParams
+
 FLOW_REFERENCE_STRESS_PA = 1.0e6
 """Overstress at which the viscoelastic branch relaxes with ``skin_relaxation_time_s``."""
+
+
+class ElasticConstants(NamedTuple):
+    """The elastic network's constants as the kernel takes them: C10, C01, K (Pa)."""
+
+    c10_pa: float
+    c01_pa: float
+    bulk_modulus_pa: float
+
+
+def constants_of(p: HeadformParams) -> ElasticConstants:
+    """The elastic network's kernel constants of the headform ``p``."""
+    return ElasticConstants(p.skin_c10_pa, p.skin_c01_pa, p.skin_bulk_modulus_pa)
 
 
 INVERSE_CUBE_ROOT_ITERATIONS = 8

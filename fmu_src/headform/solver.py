@@ -18,14 +18,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from headform import integrator as itg
+from headform import law_series
 from headform.contact import surface_points
 from headform.element import (
     element_array,
     hourglass_stiffness,
     reference_quantities,
-    series_array,
+    skin_constants,
     with_hourglass_stiffness,
 )
+from headform.law_series import series_array
 from headform.material import dilatational_wave_speed_m_per_s
 from headform.mesh import SkinMesh, build_skin_mesh
 from headform.params import (
@@ -301,10 +303,7 @@ class Simulation:
                 hourglass_stiffness(bbar, vol0, shear, p.hourglass_coefficient),
                 p.skin_mullins_preconditioning_pa,
             ),
-            "series": series_array(
-                mesh.n_elements,
-                p.skin_relaxation_modulus_2_pa > 0.0 or p.skin_relaxation_modulus_3_pa > 0.0,
-            ),
+            "series": series_array(mesh.n_elements, law_series.is_active(p)),
             "rb_pos": rb_pos,
             "rb_vel": v_lin.copy(),
             "rb_q": q0,
@@ -325,24 +324,6 @@ class Simulation:
             "k_contact": k_contact,
             "wall_nodes": np.asarray(outer[:0] if points else outer, dtype=np.int64),
             "conn": mesh.hexes,
-            "material": np.array(
-                [
-                    p.skin_c10_pa,
-                    p.skin_c01_pa,
-                    p.skin_bulk_modulus_pa,
-                    p.skin_relaxation_modulus_pa,
-                    self.dt_s / p.skin_relaxation_time_s,
-                    p.friction_coefficient,
-                    p.skin_flow_exponent,
-                    p.skin_relaxation_modulus_2_pa,
-                    self.dt_s / p.skin_relaxation_time_2_s,
-                    p.skin_relaxation_modulus_3_pa,
-                    self.dt_s / p.skin_relaxation_time_3_s,
-                    layer_tau,
-                    p.skin_mullins_damage,
-                    p.skin_mullins_energy_pa,
-                ]
-            ),  # fmt: skip
             "rb_inv_inertia": np.linalg.inv(rb.inertia_body_kg_m2),
             "rb_param": np.array(
                 [
@@ -365,8 +346,12 @@ class Simulation:
         a, c = self._a, self._const
         self._contact = itg.ContactArrays(
             c["pt_nodes"], c["pt_weights"], c["pt_offset"], c["k_contact"], a["f_tan"],
-            c["wall_nodes"], a["node_layer"],
+            c["wall_nodes"], a["node_layer"], float(p.friction_coefficient), float(layer_tau),
         )  # fmt: skip
+        self._nodes = itg.NodeArrays(
+            a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"]
+        )
+        self._skin = itg.SkinArrays(c["conn"], a["elem"], a["series"], skin_constants(p, self.dt_s))
         self._core = itg.CoreArrays(
             a["rb_pos"], a["rb_vel"], a["rb_q"], a["rb_mom"], c["rb_inv_inertia"],
             c["rb_param"], c["accel_r"], c["centre_r"], c["skin_nodes"],
@@ -400,12 +385,11 @@ class Simulation:
             )
         t_ref = self.time_s if t_ref_s is None else t_ref_s
         self._reserve(self.n_samples + n)
-        a, c = self._a, self._const
+        a = self._a
         done = itg.run_steps(
             n, self.n_samples, plate_z_m, plate_vz_m_per_s, t_ref,
-            a["x"], a["v"], a["f"], c["mass"], c["free"], c["slaved"], c["slaved_r"],
-            self._contact, c["conn"], a["elem"], a["series"], c["material"], self._core,
-            a["acc"], a["hist"], self._scratch,
+            self._nodes, self._skin, self._contact, self._core, a["acc"], a["hist"],
+            self._scratch,
         )  # fmt: skip
         self.n_samples += done
         status = a["acc"][itg.A_STATUS]
