@@ -22,11 +22,14 @@ after per set) to ``OUT_DIR`` (default ``docs/loop_independent``); about 17 min 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from headform_lab.effects import EFFECT_NAMES
 from headform_lab.independent import independent_dataset
@@ -47,22 +50,49 @@ PRE_TRIGGERS_S = (0.005, 0.001)
 REFERENCE_SEED, DATA_SEED = 11, 3
 
 
+NO_TRACE_G = 0.1
+"""A hidden effect leaves no trace in a data set when every sample of its records is within
+this of the effect-free control's (the same noise seed, so the difference is the effect's
+alone): a tenth of the records' 1 g noise. The sphere's friction on vertical drops is such an
+effect (the sphere does not slip); the right answer there is to claim nothing."""
+
+
+def trace_g(data: list[MeasuredTest], control: list[MeasuredTest]) -> float:
+    """Largest |difference| (g) of any sample of ``data``'s records from ``control``'s, test by
+    test (infinite when a record's length or time base differs: the effect moved the pulse)."""
+    largest = 0.0
+    for a, b in zip(data, control, strict=True):
+        if a.accel_g.shape != b.accel_g.shape or not np.array_equal(a.time_s, b.time_s):
+            return math.inf
+        largest = max(largest, float(np.max(np.abs(a.accel_g - b.accel_g))))
+    return largest
+
+
 def run_set(
     generator: str, hidden: str | None, pre_trigger_s: float, base: dict[str, float],
     reference: list[MeasuredTest], config: LoopConfig,
+    control: list[MeasuredTest] | None = None,
 ) -> dict[str, object]:  # fmt: skip
-    """One data set through the loop relative to the calibrated base and the reference."""
+    """One data set through the loop relative to the calibrated base and the reference. A set
+    whose records leave no trace of its hidden effect (:func:`trace_g` below
+    :data:`NO_TRACE_G`) is right when the loop claims nothing; ``control`` is the effect-free
+    set of the same seed (made here if not given)."""
     data = GENERATORS[generator](hidden, seed=DATA_SEED, pre_trigger_s=pre_trigger_s)
+    if control is None:
+        control = GENERATORS[generator](None, seed=DATA_SEED, pre_trigger_s=pre_trigger_s)
+    trace = trace_g(data, control)
     t0 = time.perf_counter()
     r = run_loop(data, replace(config, base_params=tuple(base.items())), reference).report
     best = r["effects_ranked"][0] if r["effects_ranked"] else {}
+    observable = trace >= NO_TRACE_G
     return {
         "hidden": hidden,
+        "trace_g": trace,
         "named": r["effect"],
         "claimed": r["claimed_effects"],
         "decision": r["decision"],
         "ambiguous_between": r["ambiguous_between"],
-        "right": r["effect"] == hidden,
+        "right": r["effect"] == hidden if observable else not r["claimed_effects"],
         "error_before": r["error_before"],
         "error_after": r["error_after"],
         "best": {k: best.get(k) for k in ("name", "parameters", "delta_bic", "delta_loo",
@@ -93,9 +123,10 @@ def run_study(
                 "calibration_s": time.perf_counter() - t0, "sets": [],
             }  # fmt: skip
             study["series"].append(series)
+            control = GENERATORS[generator](None, seed=DATA_SEED, pre_trigger_s=pre)
             for hidden in (None, *hidden_effects):
                 try:
-                    entry = run_set(generator, hidden, pre, base, reference, config)
+                    entry = run_set(generator, hidden, pre, base, reference, config, control)
                 except Exception as exc:  # noqa: BLE001 - a failed set is a finding; keep going
                     entry = {"hidden": hidden, "error": f"{type(exc).__name__}: {exc}",
                              "traceback": traceback.format_exc(limit=3)}  # fmt: skip
@@ -115,6 +146,7 @@ def summary(series: dict[str, object]) -> dict[str, object]:
               if s["error_after"]["peak_pct"] <= 0.5 * s["error_before"]["peak_pct"]]  # fmt: skip
     return {
         "single_effect_sets": len(single),
+        "without_trace": len([s for s in single if s.get("trace_g", math.inf) < NO_TRACE_G]),
         "named_right": len(named),
         "control_clean": all(not s["claimed"] for s in sets if s["hidden"] is None),
         "peak_error_halved_where_named": len(halved),
@@ -135,18 +167,19 @@ def markdown(study: dict[str, object]) -> str:
         lines += [
             f"## {series['generator']}, pre-trigger {1e3 * series['pre_trigger_s']:g} ms", "",
             f"Named right: **{c['named_right']} of {c['single_effect_sets']}** single-effect "
-            f"sets; control clean: {c['control_clean']}; peak error halved on "
+            f"sets{_without_trace(c)}; control clean: {c['control_clean']}; peak error halved on "
             f"{c['peak_error_halved_where_named']} of the {c['named_right']} named; failed "
             f"sets: {c['failed']}. Reference calibration {series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
-            "| hidden effect | named | claimed | peak % before -> after | NRMSE before -> after "
+            "| hidden effect | trace g | named | claimed | peak % before -> after "
+            "| NRMSE before -> after "
             "| NRMSE 3 axes before -> after | velocity change % before -> after | fitted "
             "| loop s |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]  # fmt: skip
         for s in series["sets"]:
             if "error" in s:
-                lines.append(f"| {s['hidden']} | failed: {s['error']} | | | | | | | |")
+                lines.append(f"| {s['hidden']} | | failed: {s['error']} | | | | | | | |")
                 continue
             b, a = s["error_before"], s["error_after"]
             fitted = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
@@ -154,7 +187,8 @@ def markdown(study: dict[str, object]) -> str:
                 else ""  # fmt: skip
             mark = "" if s["right"] else " (wrong)" if s["named"] else ""
             lines.append(
-                f"| {s['hidden'] or 'none (control)'} | {s['named'] or 'none'}{mark} | "
+                f"| {s['hidden'] or 'none (control)'} | {_trace(s)} | "
+                f"{s['named'] or 'none'}{mark} | "
                 f"{', '.join(s['claimed']) or '-'} | {b['peak_pct']:.2f} -> {a['peak_pct']:.2f} | "
                 f"{b['nrmse']:.3f} -> {a['nrmse']:.3f} | "
                 f"{b['nrmse_axes']:.3f} -> {a['nrmse_axes']:.3f} | {_dv(b)} -> {_dv(a)} | "
@@ -162,6 +196,16 @@ def markdown(study: dict[str, object]) -> str:
             )
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+def _trace(entry: dict[str, object]) -> str:
+    value = entry.get("trace_g")
+    return "-" if value is None or entry["hidden"] is None else f"{value:.3g}"
+
+
+def _without_trace(counts: dict[str, object]) -> str:
+    n = counts["without_trace"]
+    return f" ({n} without a trace of its effect: right when nothing is claimed)" if n else ""
 
 
 def _dv(errors: dict[str, float | None]) -> str:

@@ -21,8 +21,20 @@ def test_study_names_the_gain_keeps_the_control_clean_and_writes_its_files(tmp_p
     assert gain["named"] == "sensor_gain_error" and gain["right"]
     assert gain["error_after"]["peak_pct"] <= 0.5 * gain["error_before"]["peak_pct"]
     counts = study.summary(series)
-    assert counts == {"single_effect_sets": 1, "named_right": 1, "control_clean": True,
+    assert counts == {"single_effect_sets": 1, "without_trace": 0, "named_right": 1,
+                      "control_clean": True,
                       "peak_error_halved_where_named": 1, "failed": 0}  # fmt: skip
     assert json.loads((tmp_path / "study.json").read_text()) == result
     assert "Named right: **1 of 1**" in (tmp_path / "study.md").read_text()
     assert (tmp_path / "errors.png").stat().st_size > 10_000
+
+
+def test_a_set_without_a_trace_of_its_effect_is_told_from_one_with() -> None:
+    """The sphere does not slip on a vertical drop: its friction set equals the control sample
+    for sample (so the right answer there is no claim); a 5 % gain moves the peak by ~12 g."""
+    make = study.GENERATORS["sphere"]
+    control = make(None, seed=study.DATA_SEED, pre_trigger_s=0.001)
+    friction = make("friction", seed=study.DATA_SEED, pre_trigger_s=0.001)
+    gain = make("sensor_gain_error", seed=study.DATA_SEED, pre_trigger_s=0.001)
+    assert study.trace_g(friction, control) < study.NO_TRACE_G
+    assert study.trace_g(gain, control) > 0.04 * max(float(t.resultant_g.max()) for t in control)
