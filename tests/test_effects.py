@@ -23,6 +23,7 @@ from headform_lab.effects import (
     lab_processing,
     mount_transmissibility,
     noise_bandwidth_fraction,
+    record_chain_change,
     sampled_trace,
     support_stiffness_n_per_m,
 )
@@ -264,3 +265,30 @@ def test_a_pair_component_restricted_to_a_setup_acts_on_that_setup_only() -> Non
         assert (q.support_stiffness_n_per_m == base.support_stiffness_n_per_m) == rigid
     with pytest.raises(InvalidParameterError, match="effect"):
         effect("support_compliance@string_rig+friction")
+
+
+def test_the_effects_that_keep_the_velocity_change_are_filters_of_unit_static_gain() -> None:
+    """The momentum rule of the loop's selection excludes the flagged effects when the data's
+    velocity change moved: a mount resonance (even at the bottom of its range, strongly damped)
+    keeps a pulse's integral within 0.3 % inside its pulse window, as the lower filter classes
+    do on the whole record (their long response leaves a short window: not flagged); a gain
+    scales it."""
+    keeps = {name for name, fx in EFFECTS.items() if fx.keeps_velocity_change}
+    assert keeps == {"sensor_mount_resonance"}
+    rate = 20_000.0
+    t = np.arange(int(0.08 * rate)) / rate  # the pulse far from the ends (zero-phase filters)
+    pulse = np.zeros((t.size, 3))
+    on = (t >= 0.03) & (t <= 0.034)
+    pulse[on, 2] = 250.0 * np.sin(math.pi * (t[on] - 0.03) / 0.004)
+    area = np.trapezoid(pulse[:, 2], t)
+    for settings in (ChainSettings(resonance_hz=1000.0, resonance_damping_ratio=0.46),
+                     ChainSettings(resonance_hz=9000.0, resonance_damping_ratio=0.04),
+                     *(ChainSettings(lab_filter=f"CFC{c}") for c in (60, 180, 600))):  # fmt: skip
+        changed = record_chain_change(pulse, rate, "CFC1000", settings)
+        assert np.trapezoid(changed[:, 2], t) == pytest.approx(area, rel=1e-3), settings
+        assert not np.allclose(changed, pulse, atol=1.0)  # it did reshape the pulse
+        if settings.resonance_hz is not None:  # the loop's window: 0.5 ms around the pulse
+            window = (t >= 0.0295) & (t <= 0.0345)
+            assert np.trapezoid(changed[window, 2], t[window]) == pytest.approx(area, rel=3e-3)
+    gained = record_chain_change(pulse, rate, "CFC1000", ChainSettings(gain=0.95))
+    assert np.trapezoid(gained[:, 2], t) == pytest.approx(0.95 * area, rel=1e-9)

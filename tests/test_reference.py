@@ -130,6 +130,25 @@ def test_control_claims_nothing_with_the_viscoelastic_effect_in_the_library(cali
     assert r["decision"] == "none"
 
 
+def test_a_momentum_change_keeps_a_mount_resonance_from_rivalling_the_skin(calibrated) -> None:
+    """The sphere's damping x 1.6 lowers its velocity change by about 9 %; a mount resonance,
+    which only reshapes the pulse, fitted the pulse's shape about as well as the viscoelastic
+    change and left the decision ambiguous. A filter of unit static gain cannot change the
+    momentum: it is no rival there, and the viscoelastic change is named (G1 x ~1.5 for the
+    hidden 1.6). On the resonance's own set the velocity change is the reference's: the rule is
+    off and the resonance is named."""
+    config = LoopConfig(effects=("skin_viscoelasticity", "sensor_mount_resonance"), joint=False)
+    r = _run("skin_viscoelasticity", calibrated, config)
+    assert r["error_before"]["delta_v_pct"] > 5.0
+    assert r["velocity_change_excluded"] == ["sensor_mount_resonance"]
+    assert r["effect"] == "skin_viscoelasticity" and r["decision"] == "effect"
+    fitted = r["effects_ranked"][0]["parameters"]["relaxation_modulus_factor"]
+    assert 1.2 < fitted < 2.0
+    r = _run("sensor_mount_resonance", calibrated, config)
+    assert r["error_before"]["delta_v_pct"] < 1.0 and r["velocity_change_excluded"] == []
+    assert r["effect"] == "sensor_mount_resonance"
+
+
 def test_scalar_summary_filters_an_unfiltered_record_at_cfc_1000() -> None:
     one = (SyntheticTest("adult_0500", "adult", 0.5),)
     (raw,) = independent_dataset(None, tests=one, noise_g=0.0, declared_filter="none", seed=4)

@@ -394,7 +394,13 @@ class Effect:
     recalibration. ``base_form``: the effect replaces the base model's form (a skin law,
     :data:`LAW_EFFECTS`), which a reference series fixes: with one it is not fitted
     (the report lists it under ``fixed_by_reference``). ``components``: the effects of a joint
-    effect (:data:`JOINT_EFFECTS`).
+    effect (:data:`JOINT_EFFECTS`). ``keeps_velocity_change``: the effect is a linear filter of
+    unit static gain in the measurement chain whose response is short against the pulse (the
+    mount resonance: 1-9 kHz), so it leaves the record's velocity change over the pulse as it
+    is (it only reshapes the pulse) and cannot be the cause of a velocity change the data show
+    (:func:`headform_lab.loop.selection.select`). A lower filter class has unit static gain too,
+    but CFC 60 spreads a 4 ms pulse over 15 ms with negative lobes, beyond the loop's pulse
+    window: not flagged.
     """
 
     name: str
@@ -413,6 +419,7 @@ class Effect:
     setup: str | None = None
     recalibrates_base: bool = False
     base_form: bool = False
+    keeps_velocity_change: bool = False
     components: tuple[Effect, ...] = field(default=(), repr=False, compare=False)
     declared_choice: Callable[[TestConditions], str] | None = field(
         default=None, repr=False, compare=False
@@ -810,6 +817,7 @@ EFFECTS: dict[str, Effect] = {
             bounds_u=((-1.0, 1.0), (-1.0, 1.0)),
             has_null=False,
             starts_u=((-0.6, -0.5), (0.0, -0.5), (0.6, -0.5)),
+            keeps_velocity_change=True,
             chain_apply=_resonance,
         ),
         Effect(
@@ -1015,6 +1023,7 @@ def _joint(a: Effect, b: Effect) -> Effect:
         solver_parameters=a.solver_parameters + b.solver_parameters,
         setup_effect=a.setup_effect or b.setup_effect,
         base_form=a.base_form or b.base_form,
+        keeps_velocity_change=a.keeps_velocity_change and b.keeps_velocity_change,
         components=components,
         model_apply=model_apply,
     )

@@ -283,6 +283,14 @@ def markdown(result: LoopResult) -> str:
         else:
             lines.append("**No effect**: nothing explains significantly more than the noise "
                          "floor.")  # fmt: skip
+    if r.get("velocity_change_excluded"):
+        names = ", ".join(f"`{n}`" for n in r["velocity_change_excluded"])
+        lines.append(
+            f"Not candidates: {names}, which explain the pulse's shape, but the data's velocity "
+            f"change over the pulse differs from the reference's by "
+            f"{_fmt(r['error_before'].get('delta_v_pct'))} % and a filter of unit static gain "
+            "cannot change it."
+        )
     claimed = r.get("claimed_effects", [])
     lines += ["", "Claimed effects: " + (", ".join(f"`{n}`" for n in claimed) or "none") + "."]
     lines += ["", f"Remaining misfit: {stats['remaining_misfit']} (dispersion c = "

@@ -99,6 +99,7 @@ def build_result(
         "effect_at_bound": sel.at_bound(chosen) if chosen else [],
         "decision": sel.decision,
         "ambiguous_between": sel.ambiguous_with,
+        "velocity_change_excluded": sel.velocity_change_excluded,
         "effects_ranked": ranked_report,
         "recalibration": _recalibration_entry(sel, errors, cases),
         "joint_effects_ranked": joint_report,

@@ -17,7 +17,18 @@ Two rules beyond the single effects' BIC and leave-one-out:
   rule is what keeps a model-form difference in one effect's response from being named as a
   second effect: with a reference series, a drop-height error of another model form was fitted
   better with a gain of 0.989 beside it (1.1 %, within an accelerometer calibration's
-  tolerance).
+  tolerance);
+- **the momentum the data show**: when every test is paired with a reference record and the
+  base's paired predictions miss the data's velocity change over the pulse by more than
+  :data:`~headform_lab.loop.errors.VELOCITY_CHANGE_FINDING_PCT` on average, the data carry a
+  change of the impact's momentum, which a short linear filter of unit static gain in the
+  measurement chain (``keeps_velocity_change``: the mount resonance) cannot make: such an
+  effect is then neither claimed nor a rival (``velocity_change_excluded``). On the
+  independent sphere's damping x 1.6 (velocity change -9 %) a mount resonance at the bound of
+  its range (1 kHz, damping ratio 0.46, a smoothing of the reference record) outscored the
+  viscoelastic change and left the decision ambiguous. Without a reference the base model's
+  own velocity change differs from the data's (the FE's restitution is its calibration's), so
+  the rule does not apply.
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ from headform.params import InvalidParameterError
 from headform_lab.effects import RECALIBRATION, Effect, effect
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Problem
+from headform_lab.loop.errors import VELOCITY_CHANGE_FINDING_PCT, delta_v_m_per_s
 from headform_lab.loop.fitting import (
     Candidate,
     CandidateFits,
@@ -65,6 +77,17 @@ class Selection:
     joint: list[Candidate] = field(default_factory=list)
     claimed: list[str] = field(default_factory=list)
     claim_threshold: float = 10.0
+    velocity_change_pct: float | None = None
+    """Mean |velocity change error| (%) of the base's paired predictions (None: not every test
+    is paired)."""
+    velocity_change_excluded: list[str] = field(default_factory=list)
+
+    def excluded(self, c: Candidate) -> bool:
+        """Whether the momentum rule (see the module) keeps ``c`` from a claim and a rivalry."""
+        return self.velocity_change_pct is not None and (
+            self.velocity_change_pct > VELOCITY_CHANGE_FINDING_PCT
+            and effect(c.name).keeps_velocity_change
+        )  # fmt: skip
 
     def dbic(self, c: Candidate) -> float:
         return (c.fit.chi2 - self.null.fit.chi2) / self.dispersion + c.k * self.log_n
@@ -139,6 +162,7 @@ def select(
                     recalibration=recalibration if recalibration and recalibration.verified
                     else None, claim_threshold=config.claim_threshold)  # fmt: skip
     dbic, dloo, at_bound = sel.dbic, sel.dloo, sel.at_bound
+    sel.velocity_change_pct = paired_velocity_change_error_pct(problem, null)
 
     significant = sorted(
         (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold),
@@ -155,15 +179,18 @@ def select(
         (c for c in by_score
          if c.verified and dbic(c) < -config.claim_threshold
          and dloo(c) is not None and dloo(c) < -config.claim_threshold
-         and sel.beats_recalibration(c)),
+         and sel.beats_recalibration(c) and not sel.excluded(c)),
         key=lambda c: (bool(at_bound(c)), sel.score(c)),
     )  # fmt: skip
+    sel.velocity_change_excluded = [
+        c.name for c in by_score if sel.excluded(c) and dbic(c) < -config.claim_threshold
+    ]  # fmt: skip
     sel.ranked = sel.claimable + [c for c in by_score if c not in sel.claimable]
     if sel.claimable:
         best = sel.claimable[0]
         rivals = [
             c for c in sel.ranked
-            if c is not best and dbic(c) < -config.claim_threshold
+            if c is not best and dbic(c) < -config.claim_threshold and not sel.excluded(c)
             and sel.score(c) - sel.score(best) < config.ambiguity_margin
         ]  # fmt: skip
         if rivals:
@@ -198,11 +225,24 @@ def _select_pair(
         if (cand.verified and dbic(cand) < -thr and sel.dloo(cand) is not None
                 and sel.dloo(cand) < -thr and not sel.at_bound(cand)
                 and not effect(cand.name).within_tolerance(cand.fit.u)
-                and sel.beats_recalibration(cand)
+                and sel.beats_recalibration(cand) and not sel.excluded(cand)
                 and versus is not None and versus < -thr
                 and dbic(cand) - best_single < -thr):  # fmt: skip
             sel.decision, sel.chosen, sel.ambiguous_with = "effect", cand, []
             return
+
+
+def paired_velocity_change_error_pct(problem: Problem, null: Candidate) -> float | None:
+    """Mean over the tests of |velocity change error| (%) of the base's predictions, when every
+    test is paired with a reference record (the prediction then differs from the data only by
+    what the data set changed; else None)."""
+    if problem.scalar or any(c.anchor is None for c in problem.cases):
+        return None
+    errors = []
+    for i, c in enumerate(problem.cases):
+        model = delta_v_m_per_s(c, null.predict_fixed(i, float(null.fit.shifts_s[i])))
+        errors.append(abs(100.0 * (model / delta_v_m_per_s(c, c.measured_g) - 1.0)))
+    return float(np.mean(errors))
 
 
 def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
