@@ -149,6 +149,19 @@ def test_a_momentum_change_keeps_a_mount_resonance_from_rivalling_the_skin(calib
     assert r["effect"] == "sensor_mount_resonance"
 
 
+def test_an_effect_that_adds_a_velocity_change_the_data_lack_is_not_claimed(calibrated) -> None:
+    """The sphere's contact stiffness x 0.8 lowers the peak by 10 % and leaves the velocity
+    change (0.3 %); the FE's viscoelastic change fits the pulse (G1 x 1.6, tau x 0.4) but moves
+    the velocity change by about 3 %: it changes a dissipation the data do not show, so it is
+    not claimed (before the rule it was named, wrongly)."""
+    config = LoopConfig(effects=("skin_viscoelasticity",), joint=False)
+    r = _run("skin_stiffness_shift", calibrated, config)
+    assert r["error_before"]["delta_v_pct"] < 1.0
+    assert r["velocity_change_excluded"] == ["skin_viscoelasticity"]
+    visco = r["effects_ranked"][0]
+    assert visco["delta_bic"] < -100.0 and r["effect"] is None and r["claimed_effects"] == []
+
+
 def test_scalar_summary_filters_an_unfiltered_record_at_cfc_1000() -> None:
     one = (SyntheticTest("adult_0500", "adult", 0.5),)
     (raw,) = independent_dataset(None, tests=one, noise_g=0.0, declared_filter="none", seed=4)

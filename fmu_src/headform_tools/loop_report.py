@@ -20,6 +20,7 @@ import numpy as np  # noqa: E402
 from headform.metrics import hic  # noqa: E402
 from headform_lab.loop.config import LoopConfig  # noqa: E402
 from headform_lab.loop.driver import run_folder  # noqa: E402
+from headform_lab.loop.errors import VELOCITY_CHANGE_FINDING_PCT  # noqa: E402
 from headform_lab.loop.report import LoopResult, write_report_json  # noqa: E402
 
 FIGURES = ("overlay.png", "residual.png")
@@ -285,12 +286,17 @@ def markdown(result: LoopResult) -> str:
                          "floor.")  # fmt: skip
     if r.get("velocity_change_excluded"):
         names = ", ".join(f"`{n}`" for n in r["velocity_change_excluded"])
-        lines.append(
-            f"Not candidates: {names}, which explain the pulse's shape, but the data's velocity "
-            f"change over the pulse differs from the reference's by "
-            f"{_fmt(r['error_before'].get('delta_v_pct'))} % and a filter of unit static gain "
-            "cannot change it."
-        )
+        moved = r["error_before"].get("delta_v_pct")
+        why = (
+            f"the data's velocity change over the pulse differs from the reference's by "
+            f"{_fmt(moved)} % and a filter of unit static gain cannot change it"
+            if moved is not None and moved > VELOCITY_CHANGE_FINDING_PCT
+            else f"they change the velocity change over the pulse by more than "
+            f"{VELOCITY_CHANGE_FINDING_PCT:g} % beyond the base's {_fmt(moved)} %, a "
+            "dissipation the data do not show"
+        )  # fmt: skip
+        lines.append(f"Not candidates (the momentum rule): {names}, which fit the pulse, but "
+                     f"{why}.")  # fmt: skip
     claimed = r.get("claimed_effects", [])
     lines += ["", "Claimed effects: " + (", ".join(f"`{n}`" for n in claimed) or "none") + "."]
     lines += ["", f"Remaining misfit: {stats['remaining_misfit']} (dispersion c = "

@@ -26,9 +26,12 @@ Two rules beyond the single effects' BIC and leave-one-out:
   effect is then neither claimed nor a rival (``velocity_change_excluded``). On the
   independent sphere's damping x 1.6 (velocity change -9 %) a mount resonance at the bound of
   its range (1 kHz, damping ratio 0.46, a smoothing of the reference record) outscored the
-  viscoelastic change and left the decision ambiguous. Without a reference the base model's
-  own velocity change differs from the data's (the FE's restitution is its calibration's), so
-  the rule does not apply.
+  viscoelastic change and left the decision ambiguous. The other way round, when the base
+  predicts the data's velocity change within that margin, an effect whose fitted prediction
+  misses it by more than the margin beyond the base's error changes a dissipation (a rebound)
+  the data do not show (the report's "claim to doubt", ``velocity_change_note``): excluded as
+  well. Without a reference the base model's own velocity change differs from the data's (the
+  FE's restitution is its calibration's), so the rule does not apply.
 """
 
 from __future__ import annotations
@@ -81,13 +84,17 @@ class Selection:
     """Mean |velocity change error| (%) of the base's paired predictions (None: not every test
     is paired)."""
     velocity_change_excluded: list[str] = field(default_factory=list)
+    velocity_change_of: dict[str, float] = field(default_factory=dict)
+    """The same error of each significant candidate's fitted prediction (paired tests only)."""
 
     def excluded(self, c: Candidate) -> bool:
         """Whether the momentum rule (see the module) keeps ``c`` from a claim and a rivalry."""
-        return self.velocity_change_pct is not None and (
-            self.velocity_change_pct > VELOCITY_CHANGE_FINDING_PCT
-            and effect(c.name).keeps_velocity_change
-        )  # fmt: skip
+        if self.velocity_change_pct is None:
+            return False
+        if self.velocity_change_pct > VELOCITY_CHANGE_FINDING_PCT:
+            return effect(c.name).keeps_velocity_change
+        after = self.velocity_change_of.get(c.name)
+        return after is not None and after > self.velocity_change_pct + VELOCITY_CHANGE_FINDING_PCT
 
     def dbic(self, c: Candidate) -> float:
         return (c.fit.chi2 - self.null.fit.chi2) / self.dispersion + c.k * self.log_n
@@ -163,6 +170,10 @@ def select(
                     else None, claim_threshold=config.claim_threshold)  # fmt: skip
     dbic, dloo, at_bound = sel.dbic, sel.dloo, sel.at_bound
     sel.velocity_change_pct = paired_velocity_change_error_pct(problem, null)
+    if sel.velocity_change_pct is not None:
+        for c in [*candidates.values(), *others.values()]:
+            if c.verified and dbic(c) < -config.claim_threshold:
+                sel.velocity_change_of[c.name] = paired_velocity_change_error_pct(problem, c)
 
     significant = sorted(
         (c for c in candidates.values() if c.verified and dbic(c) < -config.claim_threshold),
@@ -232,15 +243,15 @@ def _select_pair(
             return
 
 
-def paired_velocity_change_error_pct(problem: Problem, null: Candidate) -> float | None:
-    """Mean over the tests of |velocity change error| (%) of the base's predictions, when every
-    test is paired with a reference record (the prediction then differs from the data only by
-    what the data set changed; else None)."""
+def paired_velocity_change_error_pct(problem: Problem, cand: Candidate) -> float | None:
+    """Mean over the tests of |velocity change error| (%) of a candidate's fitted predictions
+    (the base's: ``null``), when every test is paired with a reference record (the base's
+    prediction then differs from the data only by what the data set changed; else None)."""
     if problem.scalar or any(c.anchor is None for c in problem.cases):
         return None
     errors = []
     for i, c in enumerate(problem.cases):
-        model = delta_v_m_per_s(c, null.predict_fixed(i, float(null.fit.shifts_s[i])))
+        model = delta_v_m_per_s(c, cand.predict_fixed(i, float(cand.fit.shifts_s[i])))
         errors.append(abs(100.0 * (model / delta_v_m_per_s(c, c.measured_g) - 1.0)))
     return float(np.mean(errors))
 
