@@ -137,17 +137,21 @@ def run_study(
 
 
 def summary(series: dict[str, object]) -> dict[str, object]:
-    """Counts of one generator and pre-trigger: the single-effect sets named right, the controls
-    with nothing claimed, the named sets whose peak error was at least halved."""
+    """Counts of one generator and pre-trigger: the single-effect sets named right (a set
+    without a trace of its effect: nothing claimed), the controls with nothing claimed, the
+    named sets with a trace whose peak error was at least halved."""
     sets = [s for s in series["sets"] if "error" not in s]
     single = [s for s in sets if s["hidden"] is not None]
     named = [s for s in single if s["right"]]
-    halved = [s for s in named
+    traced = [s for s in named if s.get("trace_g", math.inf) >= NO_TRACE_G]
+    halved = [s for s in traced
               if s["error_after"]["peak_pct"] <= 0.5 * s["error_before"]["peak_pct"]]  # fmt: skip
     return {
         "single_effect_sets": len(single),
-        "without_trace": len([s for s in single if s.get("trace_g", math.inf) < NO_TRACE_G]),
+        "without_trace": len(single) - len([s for s in single
+                                            if s.get("trace_g", math.inf) >= NO_TRACE_G]),
         "named_right": len(named),
+        "named_with_trace": len(traced),
         "control_clean": all(not s["claimed"] for s in sets if s["hidden"] is None),
         "peak_error_halved_where_named": len(halved),
         "failed": len(series["sets"]) - len(sets),
@@ -168,8 +172,9 @@ def markdown(study: dict[str, object]) -> str:
             f"## {series['generator']}, pre-trigger {1e3 * series['pre_trigger_s']:g} ms", "",
             f"Named right: **{c['named_right']} of {c['single_effect_sets']}** single-effect "
             f"sets{_without_trace(c)}; control clean: {c['control_clean']}; peak error halved on "
-            f"{c['peak_error_halved_where_named']} of the {c['named_right']} named; failed "
-            f"sets: {c['failed']}. Reference calibration {series['calibration_s']:.0f} s "
+            f"{c['peak_error_halved_where_named']} of the {c['named_with_trace']} named with a "
+            f"trace; failed sets: {c['failed']}. Reference calibration "
+            f"{series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
             "| hidden effect | trace g | named | claimed | peak % before -> after "
             "| NRMSE before -> after "

@@ -22,7 +22,7 @@ def test_study_names_the_gain_keeps_the_control_clean_and_writes_its_files(tmp_p
     assert gain["error_after"]["peak_pct"] <= 0.5 * gain["error_before"]["peak_pct"]
     counts = study.summary(series)
     assert counts == {"single_effect_sets": 1, "without_trace": 0, "named_right": 1,
-                      "control_clean": True,
+                      "named_with_trace": 1, "control_clean": True,
                       "peak_error_halved_where_named": 1, "failed": 0}  # fmt: skip
     assert json.loads((tmp_path / "study.json").read_text()) == result
     assert "Named right: **1 of 1**" in (tmp_path / "study.md").read_text()

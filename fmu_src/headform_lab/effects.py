@@ -399,8 +399,9 @@ class Effect:
     mount resonance: 1-9 kHz), so it leaves the record's velocity change over the pulse as it
     is (it only reshapes the pulse) and cannot be the cause of a velocity change the data show
     (:func:`headform_lab.loop.selection.select`). A lower filter class has unit static gain too,
-    but CFC 60 spreads a 4 ms pulse over 15 ms with negative lobes, beyond the loop's pulse
-    window: not flagged.
+    but its response spills out of the loop's pulse window (a 4 ms half-sine's integral inside
+    it: +5.4 % after CFC 60, whose negative lobes fall outside; +1.5 % after CFC 180): not
+    flagged.
     """
 
     name: str
