@@ -4,9 +4,9 @@
 The CalculiX deck's contact is a penalty of 1e11 Pa/m in the normal and the stick direction; the
 same law here is the penalty option at 1e11 Pa/m x half the skin thickness / (K + 4/3 mu) = 6.9
 skin-layer stiffnesses. On the default mesh the two codes agree within 3.1 % (peak) and 1.2 %
-(HIC36) at every height in the file (376, 500, 950 mm); the issue's 3 % on the peak is missed by
-0.1 point at 500 mm (+3.1 %), so that test's bound is 3.5 %. CalculiX's own step error is about
-1 % (halving its step lowered its 376 mm peak by 0.8 %, HIC36 by 1.2 %).
+(HIC36) at every height in the file (376, 500, 880, 950 mm); the issue's 3 % on the peak is
+missed by 0.1 point at 500 mm (+3.1 %), so that test's bound is 3.5 %. CalculiX's own step
+error is about 1 % (halving its step lowered its 376 mm peak by 0.8 %, HIC36 by 1.2 %).
 
 On the seed's 600-element mesh the vertical drop is a singular case for this code's one-point
 elements: the first contact is the pole node alone, shared by four elements in a symmetric
@@ -69,8 +69,8 @@ def test_the_reference_file_has_both_meshes() -> None:
 @pytest.mark.parametrize("row", reference_rows("default"), ids=lambda r: f"{r['drop_height_m']}m")
 def test_default_mesh_agrees_with_calculix(row: dict[str, float]) -> None:
     """Measured: 376 mm 252.7 g / 1203 against 249.0 / 1217 (+1.5 / -1.2 %); 500 mm 317.5 /
-    1897 against 308.0 / 1908 (+3.1 / -0.6 %); 950 mm 518.0 / 5409 against 503.9 / 5377
-    (+2.8 / +0.6 %)."""
+    1897 against 308.0 / 1908 (+3.1 / -0.6 %); 880 mm 480.4 / 4768 against 475.8 / 4759
+    (+1.0 / +0.2 %); 950 mm 518.0 / 5409 against 503.9 / 5377 (+2.8 / +0.6 %)."""
     params = calculix_params()
     r = cached_drop(params, DropConditions(drop_height_m=row["drop_height_m"], gap_m=0.0002))
     assert r.peak_g == pytest.approx(row["peak_g"], rel=0.035)
