@@ -77,9 +77,11 @@ def run_set(
     whose records leave no trace of its hidden effect (:func:`trace_g` below
     :data:`NO_TRACE_G`) is right when the loop claims nothing; ``control`` is the effect-free
     set of the same seed (made here if not given)."""
-    data = GENERATORS[generator](hidden, seed=DATA_SEED, pre_trigger_s=pre_trigger_s)
     if control is None:
         control = GENERATORS[generator](None, seed=DATA_SEED, pre_trigger_s=pre_trigger_s)
+    data = control if hidden is None else GENERATORS[generator](
+        hidden, seed=DATA_SEED, pre_trigger_s=pre_trigger_s
+    )
     trace = trace_g(data, control)
     t0 = time.perf_counter()
     r = run_loop(data, replace(config, base_params=tuple(base.items())), reference).report

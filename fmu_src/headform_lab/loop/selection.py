@@ -2,7 +2,7 @@
 leave-one-test-out gain of the significant ones, and the decision (one effect, a pair of
 effects, ambiguous, or none); the statistics are explained in :mod:`headform_lab.loop`.
 
-Two rules beyond the single effects' BIC and leave-one-out:
+Three rules beyond the single effects' BIC and leave-one-out:
 
 - **beat the recalibration** (the loop without a reference series): a claim of an effect must
   score a dBIC at least ``claim_threshold`` below the recalibration candidate's
