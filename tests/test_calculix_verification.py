@@ -63,6 +63,7 @@ def calculix_params(mesh: str = "default") -> HeadformParams:
 def test_the_reference_file_has_both_meshes() -> None:
     assert len(reference_rows("seed")) == 4
     assert len(reference_rows("seed_tilted")) == 4
+    assert len(reference_rows("default_tilted")) == 4
     assert reference_rows("default")
 
 
@@ -86,6 +87,23 @@ def test_seed_mesh_agrees_with_calculix_tilted(row: dict[str, float]) -> None:
     880 mm 475.6 / 4627 against 478.8 / 4826 (-0.7 / -4.1 %); 950 mm 509.7 / 5216 against
     507.7 / 5473 (+0.4 / -4.7 %)."""
     params = calculix_params("seed")
+    conditions = DropConditions(
+        drop_height_m=row["drop_height_m"], gap_m=0.0002, impact_angle_deg=row["impact_angle_deg"]
+    )
+    r = cached_drop(params, conditions)
+    assert r.peak_g == pytest.approx(row["peak_g"], rel=0.03)
+    assert r.hic36 == pytest.approx(row["hic36"], rel=0.05)
+
+
+@pytest.mark.parametrize(
+    "row", reference_rows("default_tilted"), ids=lambda r: f"{r['drop_height_m']}m"
+)
+def test_default_mesh_agrees_with_calculix_tilted(row: dict[str, float]) -> None:
+    """The default mesh, both codes tilted by 2 deg. Measured: 376 mm 252.3 g / 1203 against
+    250.5 / 1219 (+0.7 / -1.3 %); 500 mm 315.3 / 1904 against 309.8 / 1917 (+1.8 / -0.7 %);
+    880 mm 483.9 / 4794 against 475.4 / 4753 (+1.8 / +0.9 %); 950 mm 513.3 / 5421 against
+    504.2 / 5382 (+1.8 / +0.7 %): the issue's 3 % / 5 %."""
+    params = calculix_params()
     conditions = DropConditions(
         drop_height_m=row["drop_height_m"], gap_m=0.0002, impact_angle_deg=row["impact_angle_deg"]
     )
