@@ -28,7 +28,6 @@ def series_errors(c: Case, model_g: np.ndarray) -> dict[str, float]:
     meas = np.sqrt(np.sum(c.measured_g**2, axis=1))
     model = np.sqrt(np.sum(model_g**2, axis=1))
     lo, hi = c.window_s
-    dv_model = delta_v_m_per_s(c, model_g)
     return {
         "peak_pct": peak_error_pct(float(model.max()), float(meas.max())),
         "hic15_pct": hic_error_pct(hic(t, model, 0.015).value, hic(t, meas, 0.015).value),
@@ -36,8 +35,13 @@ def series_errors(c: Case, model_g: np.ndarray) -> dict[str, float]:
         "nrmse": nrmse(t, meas, model, t_start_s=lo, t_end_s=hi),
         "nrmse_axes": axes_nrmse(c, model_g),
         "iso18571": iso18571(t, meas, model, t_start_s=lo, t_end_s=hi).overall,
-        "delta_v_pct": 100.0 * (dv_model / delta_v_m_per_s(c, c.measured_g) - 1.0),
+        "delta_v_pct": delta_v_error_pct(c, model_g),
     }
+
+
+def delta_v_error_pct(c: Case, model_g: np.ndarray) -> float:
+    """Error (%) of ``model_g``'s velocity change over the pulse against the record's."""
+    return 100.0 * (delta_v_m_per_s(c, model_g) / delta_v_m_per_s(c, c.measured_g) - 1.0)
 
 
 def delta_v_m_per_s(c: Case, accel_g: np.ndarray) -> float:

@@ -45,7 +45,7 @@ from headform.params import InvalidParameterError
 from headform_lab.effects import RECALIBRATION, Effect, effect
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Problem
-from headform_lab.loop.errors import VELOCITY_CHANGE_FINDING_PCT, delta_v_m_per_s
+from headform_lab.loop.errors import VELOCITY_CHANGE_FINDING_PCT, delta_v_error_pct
 from headform_lab.loop.fitting import (
     Candidate,
     CandidateFits,
@@ -249,11 +249,10 @@ def paired_velocity_change_error_pct(problem: Problem, cand: Candidate) -> float
     prediction then differs from the data only by what the data set changed; else None)."""
     if problem.scalar or any(c.anchor is None for c in problem.cases):
         return None
-    errors = []
-    for i, c in enumerate(problem.cases):
-        model = delta_v_m_per_s(c, cand.predict_fixed(i, float(cand.fit.shifts_s[i])))
-        errors.append(abs(100.0 * (model / delta_v_m_per_s(c, c.measured_g) - 1.0)))
-    return float(np.mean(errors))
+    return float(np.mean([
+        abs(delta_v_error_pct(c, cand.predict_fixed(i, float(cand.fit.shifts_s[i]))))
+        for i, c in enumerate(problem.cases)
+    ]))  # fmt: skip
 
 
 def _loo(problem: Problem, cand: Candidate, fx: Effect, predict: Predict,
