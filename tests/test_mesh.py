@@ -185,3 +185,21 @@ def test_bad_divisions_or_layers(divisions: int, layers: int) -> None:
 def test_bad_arguments(inner: float, outer: float, level: int) -> None:
     with pytest.raises(ValueError, match="radii|level"):
         build_skin_mesh(inner, outer, level)
+
+
+@pytest.mark.parametrize("turn_deg", [7.5, -40.0])
+def test_a_turned_mesh_is_the_mesh_turned_about_y(turn_deg: float) -> None:
+    """The turn is a rigid rotation about the body y axis (its pole from -z towards +x):
+    same connectivity, every node turned, the pole and the rim turned with it."""
+    flat = build_skin_mesh(INNER_R, OUTER_R, 1)
+    mesh = build_skin_mesh(INNER_R, OUTER_R, 1, turn_deg=turn_deg)
+    t = np.radians(turn_deg)
+    r_y = np.array([[np.cos(t), 0.0, np.sin(t)], [0.0, 1.0, 0.0], [-np.sin(t), 0.0, np.cos(t)]])
+    np.testing.assert_allclose(mesh.nodes_m, flat.nodes_m @ r_y, atol=1e-15)
+    assert np.array_equal(mesh.hexes, flat.hexes) and np.array_equal(mesh.quads, flat.quads)
+    np.testing.assert_allclose(mesh.pole_axis, [np.sin(t), 0.0, -np.cos(t)], atol=1e-15)
+    lowest = mesh.outer_nodes[np.argmax(mesh.nodes_m[mesh.outer_nodes] @ mesh.pole_axis)]
+    np.testing.assert_allclose(mesh.nodes_m[lowest], OUTER_R * mesh.pole_axis, atol=1e-12)
+    height = mesh.nodes_m[mesh.inner_nodes] @ -mesh.pole_axis
+    assert height.max() < 1e-12 and np.sum(np.abs(height) < 1e-12) == 40  # the rim's 40 nodes
+    assert (corner_jacobians(mesh.nodes_m, mesh.hexes) > 0.0).all()

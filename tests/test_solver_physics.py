@@ -232,3 +232,33 @@ def test_bad_solver_arguments_are_rejected() -> None:
     sim = Simulation(preset("adult"))
     with pytest.raises(InvalidParameterError, match="plate_z_m"):
         sim.step(10, plate_z_m=math.nan)
+
+
+@pytest.mark.parametrize("angle_deg", [4.0, 25.0])
+def test_a_mesh_turned_with_the_impact_angle_gives_the_vertical_drop_in_turned_axes(
+    angle_deg: float,
+) -> None:
+    """A sphere whose centre of gravity and accelerometer sit at its centre and whose mesh
+    turns with it meets the plate exactly as in the vertical drop: the accelerometer reads the
+    vertical drop's specific force in axes turned by the angle (a_x = -sin a a_z, a_z = cos a
+    a_z, to round-off), whereas the unturned mesh meets the plate elsewhere on its cells."""
+    p = preset("adult", mesh="seed")
+    assert p.cg_offset_m == (0.0, 0.0, 0.0) and p.accel_offset_m == (0.0, 0.0, 0.0)
+    tilted = DropConditions(drop_height_m=0.5, impact_angle_deg=angle_deg)
+    turned = HeadformParams(**{**p.__dict__, "mesh_turn_deg": angle_deg})
+    vertical, turned, plain = (
+        _accel_history(q, c) for q, c in ((p, DropConditions(drop_height_m=0.5)),
+                                          (turned, tilted), (p, tilted))
+    )  # fmt: skip
+    a = math.radians(angle_deg)
+    expected = vertical[:, 2:3] * np.array([[-math.sin(a), 0.0, math.cos(a)]])
+    peak = vertical[:, 2].max()
+    assert peak > 100.0
+    assert np.abs(turned - expected).max() < 1e-9 * peak
+    assert np.abs(plain - expected).max() > 1e-3 * peak
+
+
+def _accel_history(params: HeadformParams, conditions: DropConditions) -> np.ndarray:
+    sim = Simulation(params, conditions)
+    sim.advance_to(2e-3)
+    return sim.history[:, itg.H_AX : itg.H_AZ + 1]

@@ -36,6 +36,8 @@ class SkinMesh:
     """(n_quads, 4) surface connectivity (indices into one node layer), outward ordered."""
     n_surface_nodes: int
     n_layers: int
+    turn_deg: float = 0.0
+    """The turn of the mesh about the body y axis (:func:`build_skin_mesh`)."""
 
     @property
     def n_nodes(self) -> int:
@@ -44,6 +46,12 @@ class SkinMesh:
     @property
     def n_elements(self) -> int:
         return int(self.hexes.shape[0])
+
+    @property
+    def pole_axis(self) -> np.ndarray:
+        """Unit vector from the sphere centre to the mesh's pole, body frame."""
+        t = np.radians(self.turn_deg)
+        return np.array([np.sin(t), 0.0, -np.cos(t)])
 
     @property
     def inner_nodes(self) -> np.ndarray:
@@ -149,12 +157,14 @@ def build_skin_mesh(
     layers: int | None = None,
     side_rows: int | None = None,
     pole_grading: float = 0.0,
+    turn_deg: float = 0.0,
 ) -> SkinMesh:
     """Skin mesh between the core radius and the outer radius at refinement ``level`` (>= 1):
     ``divisions`` (even, >= 4; default ``10 * level``) quads along an edge of the pole face,
     ``layers`` (>= 1; default ``2 * level``) element layers through the thickness, ``side_rows``
     node rows on the side faces (1..n / 2, :func:`side_row_angles`; None: n / 2) and the nodes'
-    polar angles graded by ``pole_grading`` in [0, 0.5] (:func:`polar_grading`). The defaults
+    polar angles graded by ``pole_grading`` in [0, 0.5] (:func:`polar_grading`), the whole mesh
+    turned by ``turn_deg`` about the body y axis (its pole from -z towards +x). The defaults
     give the uniform equi-angular mesh."""
     if not (isinstance(level, int) and level >= 1):
         raise ValueError(f"mesh level must be an integer >= 1, got {level!r}")
@@ -175,6 +185,9 @@ def build_skin_mesh(
     unit, quads = _cube_sphere_lower_hemisphere(n, side_rows, pole_grading)
     radii = np.linspace(inner_radius_m, outer_radius_m, n_layers + 1)
     ns = unit.shape[0]
+    t = np.radians(turn_deg)
+    c, s = np.cos(t), np.sin(t)
+    unit = unit @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     nodes = np.concatenate([r * unit for r in radii])
     hexes = np.empty((quads.shape[0] * n_layers, 8), dtype=np.int64)
     for k in range(n_layers):
@@ -183,4 +196,4 @@ def build_skin_mesh(
         # in the same order plus the top face (outer layer) gives a positive hex8 orientation.
         block[:, :4] = quads + k * ns
         block[:, 4:] = quads + (k + 1) * ns
-    return SkinMesh(nodes, hexes, quads, ns, n_layers)
+    return SkinMesh(nodes, hexes, quads, ns, n_layers, float(turn_deg))

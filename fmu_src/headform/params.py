@@ -90,6 +90,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "mesh_layers": (0, 16),
     "mesh_side_rows": (0, 30),
     "mesh_pole_grading": (0.0, 0.5),
+    "mesh_turn_deg": (-60.0, 60.0),
     "hourglass_coefficient": (0.0, 0.5),
     "contact_stiffness_factor": (0.0, 100.0),
     "surface_layer_stiffness_pa_per_m": (0.0, 1e13),
@@ -198,6 +199,11 @@ class HeadformParams:
     """Grading a of the nodes' polar angles: spacing (1 - a) x the uniform mesh's at the pole,
     finer within 44 deg of the pole at a = 0.22, (1 + 2 a) x at the rim
     (headform.mesh.polar_grading); 0 = uniform."""
+    mesh_turn_deg: float = 0.0
+    """The skin mesh (its hemisphere and its rim) turned about the body y axis, its pole from
+    the body's -z axis towards +x, as impact_angle_deg turns the headform: equal to the impact
+    angle, the mesh's pole (the graded mesh's finest region) meets the contact point, and a
+    change of the angle by the same turn meets the mesh where it met it before."""
     hourglass_coefficient: float = 0.015
     contact_stiffness_factor: float = 0.0
     """0 = the kinematic rigid wall (the default, nothing to tune); > 0 = a penalty contact of
@@ -288,6 +294,7 @@ class HeadformParams:
         _check_integer("mesh_layers", self.mesh_layers)
         _check_integer("mesh_side_rows", self.mesh_side_rows)
         _check_table("mesh_pole_grading", self.mesh_pole_grading)
+        _check_table("mesh_turn_deg", self.mesh_turn_deg)
         n = divisions or 10 * self.mesh_level
         if self.mesh_side_rows > n // 2:
             raise InvalidParameterError(

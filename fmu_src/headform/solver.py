@@ -93,11 +93,13 @@ def skin_discretisation(
     layers: int | None = None,
     side_rows: int | None = None,
     pole_grading: float = 0.0,
+    turn_deg: float = 0.0,
 ) -> tuple[SkinMesh, np.ndarray, np.ndarray, np.ndarray]:
     """The skin mesh and its element reference quantities (Bbar, V0, hourglass moments hx),
     read-only (:func:`mesh_setup` caches them per geometry)."""
     mesh = build_skin_mesh(
-        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading
+        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading,
+        turn_deg,
     )
     arrays = (mesh.nodes_m, mesh.hexes, *reference_quantities(mesh.nodes_m, mesh.hexes))
     for a in arrays:
@@ -130,11 +132,13 @@ def mesh_setup(
     layers: int | None = None,
     side_rows: int | None = None,
     pole_grading: float = 0.0,
+    turn_deg: float = 0.0,
 ) -> MeshSetup:
     """The geometry-only part of a simulation's set-up, cached per geometry (a drop's set-up
     took 7 ms, 4.5 of them for these)."""
     mesh, bbar, vol0, hx = skin_discretisation(
-        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading
+        inner_radius_m, outer_radius_m, level, divisions, layers, side_rows, pole_grading,
+        turn_deg,
     )
     outer = mesh.outer_nodes
     surface = surface_points(mesh.nodes_m[outer], mesh.quads, outer, outer_radius_m)
@@ -232,7 +236,7 @@ class Simulation:
         divisions, layers = p.mesh_divisions or None, p.mesh_layers or None
         geometry = mesh_setup(
             core_r, 0.5 * p.diameter_m, p.mesh_level, divisions, layers,
-            p.mesh_side_rows or None, p.mesh_pole_grading,
+            p.mesh_side_rows or None, p.mesh_pole_grading, p.mesh_turn_deg,
         )  # fmt: skip
         mesh, bbar, vol0 = geometry.mesh, geometry.bbar, geometry.vol0
         self.mesh = mesh
@@ -271,7 +275,7 @@ class Simulation:
             )
         # inner nodes: bonded to the core, or (unbonded) resting on it with the rim held
         inner = mesh.inner_nodes.astype(np.int64)
-        rim = inner[mesh.nodes_m[inner, 2] > -1e-9 * core_r]
+        rim = inner[mesh.nodes_m[inner] @ -mesh.pole_axis > -1e-9 * core_r]
         slaved = inner if p.skin_bonded else rim
         skin_nodes = inner[:0] if p.skin_bonded else np.setdiff1d(inner, rim)
         free = np.setdiff1d(np.arange(mesh.n_nodes, dtype=np.int64), slaved)

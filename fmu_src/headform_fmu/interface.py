@@ -401,6 +401,10 @@ VARIABLES: tuple[Variable, ...] = (
     _p("mesh_pole_grading", "1", _HF.mesh_pole_grading,
        "Polar grading of the skin mesh's nodes along their meridians: spacing x (1 - g) at "
        "the pole, finer near the impact point; 0 = uniform (the 'graded' mesh: 0.22)"),
+    _p("mesh_turn_deg", "deg", _HF.mesh_turn_deg,
+       "The skin mesh turned about the body y axis, its pole from -z towards +x as "
+       "impact_angle_deg turns the headform: equal to the impact angle, the mesh's pole (the "
+       "graded mesh's finest region) meets the contact point"),
     _p("skin_relaxation_modulus_2_pa", "Pa", _HF.skin_relaxation_modulus_2_pa,
        "Shear modulus of the skin's second viscoelastic branch (linear Prony, in parallel with "
        "the first); 0 = none"),
