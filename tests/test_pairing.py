@@ -16,15 +16,18 @@ from headform_lab.effects import (
     ChainSettings,
     effect,
     fast_cfc_filter,
+    frame_turn,
     mount_transmissibility,
     record_chain_change,
     reference_noise_whitening,
+    sampled_trace,
 )
 from headform_lab.independent import independent_dataset
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import set_up
-from headform_lab.loop.fitting import null_candidate
+from headform_lab.loop.fitting import model_inputs, model_spline, null_candidate
 from headform_lab.loop.pairing import matches, pair
+from headform_lab.loop.simulation import simulate_trace
 from headform_lab.other_law import OTHER_SKIN, other_law_params
 from headform_lab.synthetic import SyntheticTest
 
@@ -111,6 +114,37 @@ def test_a_data_set_equal_to_its_reference_is_predicted_exactly() -> None:
         r = problem.residual(i, null.predict_fixed(i, shift))
         assert np.max(np.abs(r)) < 1e-9
     assert null.fit.chi2 < 1e-4 * chi2_plain  # the fitted shift lands there
+
+
+def test_a_tilted_data_set_is_predicted_as_its_reference_in_turned_axes() -> None:
+    """Data that are the reference record seen from axes tilted by 3 deg (a sphere with its
+    centre of gravity at its centre, tilted without spin) are predicted exactly by the
+    misalignment at its true tilt: the loop turns the skin mesh with the tilt (the model's
+    change is then the axes' turn alone) and the reference's mismatch with it (M(t) - Q D =
+    Q R). Without the turns it misses by more than half the tilt's lateral signal (measured: 21
+    g against 16 g, the default mesh's orientation error)."""
+    tests = (SyntheticTest("adult_0500", "adult", 0.5),)
+    reference = independent_dataset(None, tests=tests, seed=2)
+    tilt = 3.0
+    q = frame_turn(tilt)
+    data = [replace(r, accel_g=r.accel_g @ q.T) for r in reference]
+    problem = set_up(data, CONFIG)
+    shift = pair(problem, reference, CONFIG)["reference_shifts_s"][0]
+    fx = effect("impact_misalignment")
+    u = fx.unit({"tilt_deg": tilt, "spin_rad_per_s": 0.0})
+    case = problem.cases[0]
+    assert fx.tilt_deg(case.conditions, u) == pytest.approx(tilt)
+    assert model_inputs(problem, 0, fx, u)[0].mesh_turn_deg == pytest.approx(tilt)
+    y = problem.output(0, [model_spline(problem, 0, fx, u)], np.ones(1), shift, tilt_deg=tilt)
+    lateral = np.abs(case.measured_g[:, 0]).max()
+    assert lateral > 10.0  # g: the tilt's signal on x
+    assert np.abs(y - case.measured_g).max() < 1e-6 * lateral
+    trace = simulate_trace(*fx.apply_to_test(case.conditions, case.params, case.drop,
+                                             fx.values(u)))  # fmt: skip
+    spline = sampled_trace(trace.time_s, trace.accel_g, *case.domain_s,
+                           case.conditions.sample_rate_hz)  # fmt: skip
+    plain = problem.output(0, [spline], np.ones(1), shift)
+    assert np.abs(plain - case.measured_g).max() > 0.5 * lateral
 
 
 def test_a_test_without_a_matching_reference_keeps_the_model_prediction() -> None:

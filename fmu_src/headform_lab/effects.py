@@ -369,6 +369,7 @@ class EffectParameter:
 
 ModelApply = Callable[[HeadformParams, DropConditions, dict], tuple[HeadformParams, DropConditions]]
 ChainApply = Callable[[dict], ChainSettings]
+FrameTilt = Callable[[dict], float]
 
 
 @dataclass(frozen=True)
@@ -401,7 +402,9 @@ class Effect:
     (:func:`headform_lab.loop.selection.select`). A lower filter class has unit static gain too,
     but its response spills out of the loop's pulse window (a 4 ms half-sine's integral inside
     it: +5.4 % after CFC 60, whose negative lobes fall outside; +1.5 % after CFC 180): not
-    flagged.
+    flagged. ``frame_tilt``: the turn of the body frame (the accelerometer's axes) against the
+    plate that the effect makes, about the body y axis in degrees, from its values
+    (:meth:`tilt_deg`).
     """
 
     name: str
@@ -427,6 +430,7 @@ class Effect:
     )
     model_apply: ModelApply | None = field(default=None, repr=False, compare=False)
     chain_apply: ChainApply | None = field(default=None, repr=False, compare=False)
+    frame_tilt: FrameTilt | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_parameters(self) -> int:
@@ -465,6 +469,21 @@ class Effect:
                 return c.chain(c.values(u[start : start + c.n_parameters]))
             start += c.n_parameters
         return None
+
+    def tilt_deg(self, conditions: TestConditions, u: np.ndarray) -> float:
+        """The turn of the body frame about y (deg) that the effect (or a pair's components)
+        makes on a test of these conditions at ``u``: 0 for an effect that turns none. The loop
+        turns the skin mesh with it and the anchored prediction turns the reference's mismatch
+        (:func:`frame_turn`, :meth:`headform_lab.loop.dataset.Problem.output`)."""
+        if not self.applies_to(conditions):
+            return 0.0
+        tilt, start = 0.0, 0
+        for fx in self.components or (self,):
+            part = np.asarray(u[start : start + fx.n_parameters])
+            start += fx.n_parameters
+            if fx.frame_tilt is not None and fx.applies_to(conditions):
+                tilt += fx.frame_tilt(fx.values(part))
+        return tilt
 
     def values(self, u: np.ndarray | tuple[float, ...]) -> dict[str, float | str]:
         """Physical parameter values at unit coordinates ``u`` (a choice index for discrete)."""
@@ -653,6 +672,19 @@ def _misalign(
     )
 
 
+def frame_turn(tilt_deg: float) -> np.ndarray:
+    """Q (3 x 3) of a body frame tilted by ``tilt_deg`` about y: the solver turns the headform
+    body to world by R_y(impact angle), so the tilt turns a base body-frame vector a into
+    Q a = R_y(tilt)^T a."""
+    t = math.radians(tilt_deg)
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+def _tilt(v: dict) -> float:
+    return float(v["tilt_deg"])
+
+
 def _gain(v: dict) -> ChainSettings:
     return ChainSettings(gain=v["gain"])
 
@@ -775,6 +807,7 @@ EFFECTS: dict[str, Effect] = {
             solver_parameters=(),
             setup_effect=True,
             model_apply=_misalign,
+            frame_tilt=_tilt,
         ),
         Effect(
             name="sensor_gain_error",

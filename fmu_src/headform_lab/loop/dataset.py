@@ -19,6 +19,7 @@ from headform.params import GRAVITY_M_PER_S2, DropConditions, HeadformParams, In
 from headform_lab.effects import (
     ChainSettings,
     fast_cfc_filter,
+    frame_turn,
     lab_processing,
     noise_bandwidth_fraction,
     record_chain_change,
@@ -260,13 +261,19 @@ class Problem:
 
     def output(
         self, i: int, splines: list[CubicSpline], weights: np.ndarray, shift_s: float,
-        settings: ChainSettings | None = None,
+        settings: ChainSettings | None = None, tilt_deg: float = 0.0,
     ) -> np.ndarray:  # fmt: skip
         """Model chain output for test i on its sample instants (zero on the axes the test did
         not record, as the measured record is); for a test paired with a reference record,
         minus the reference's mismatch (:mod:`headform_lab.loop.pairing`): the reference record
         as the model sees it, to which the chain change of ``settings`` then applies
-        (:func:`~headform_lab.effects.record_chain_change`)."""
+        (:func:`~headform_lab.effects.record_chain_change`).
+
+        ``tilt_deg`` (:meth:`headform_lab.effects.Effect.tilt_deg`): the effect turns the body
+        frame against the plate by Q (:func:`~headform_lab.effects.frame_turn`), so the
+        mismatch, which belongs to the impact (the pulse's shape along the plate's normal),
+        turns with it: the prediction is M(theta) - Q D, and a pure turn of the axes gives Q R
+        exactly, the reference record's own pulse seen from the turned axes."""
         c = self.cases[i]
         fs = c.conditions.sample_rate_hz
         y = sample_splines(splines, weights, c.time_s, shift_s)
@@ -274,7 +281,8 @@ class Problem:
         if c.analysis_cfc is not None:
             y = fast_cfc_filter(y, fs, c.analysis_cfc)
         if c.anchor is not None:
-            y = y - c.anchor(c.time_s - shift_s)
+            d = c.anchor(c.time_s - shift_s)
+            y = y - (d @ frame_turn(tilt_deg).T if tilt_deg else d)
             if settings is not None:
                 y = record_chain_change(y, fs, c.analysed_filter, settings)
         if not c.axis_mask.all():

@@ -174,7 +174,8 @@ class Surrogate:
     def predict(
         self, i: int, u: np.ndarray, shift_s: float, settings: ChainSettings | None = None
     ) -> np.ndarray:
-        return self.problem.output(i, self.splines[i], self.weights(u), shift_s, settings)
+        tilt = self.fx.tilt_deg(self.problem.cases[i].conditions, u)
+        return self.problem.output(i, self.splines[i], self.weights(u), shift_s, settings, tilt)
 
 
 def _quad_terms(u: np.ndarray) -> np.ndarray:
@@ -188,11 +189,19 @@ def _quad_terms(u: np.ndarray) -> np.ndarray:
 
 def model_inputs(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> Inputs:
     """The solver inputs of test i with the model effect ``fx`` at ``u`` where it applies (an
-    effect restricted to a set-up leaves the other set-ups' tests as they are)."""
+    effect restricted to a set-up leaves the other set-ups' tests as they are). An effect that
+    tilts the body frame (:meth:`Effect.tilt_deg`) turns the skin mesh with it, so that the
+    plate meets the mesh where it met the base model's: the change is then the tilt's, free of
+    the mesh's orientation error (the default mesh's 500 mm peak moves +2.5 % at 3 deg, the
+    turned mesh's not at all)."""
     c = problem.cases[i]
     if fx is None:
         return c.params, c.drop
-    return fx.apply_to_test(c.conditions, c.params, c.drop, fx.values(u))
+    params, drop = fx.apply_to_test(c.conditions, c.params, c.drop, fx.values(u))
+    tilt = fx.tilt_deg(c.conditions, u)
+    if tilt:
+        params = replace(params, mesh_turn_deg=params.mesh_turn_deg + tilt).validate()
+    return params, drop
 
 
 def model_spline(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> CubicSpline:
@@ -323,10 +332,12 @@ def _verify(
                  config.n_workers)  # fmt: skip
         splines = [model_spline(problem, i, part, u[index_a]) for i in all_tests]
         settings = fx.chain_part(u)
+        tilts = _tilts(problem, part, u[index_a])
 
         def fixed(i: int, s: float, splines: list[CubicSpline] = splines,
-                  settings: ChainSettings | None = settings) -> np.ndarray:  # fmt: skip
-            return problem.output(i, [splines[i]], np.ones(1), s, settings)
+                  settings: ChainSettings | None = settings,
+                  tilts: list[float] = tilts) -> np.ndarray:  # fmt: skip
+            return problem.output(i, [splines[i]], np.ones(1), s, settings, tilts[i])
 
         true_fit = fit_shifts(problem, fixed, shifts, config, settings=settings)
         log.append({"round": round_no, "u": [float(v) for v in u], "chi2": true_fit.chi2})
@@ -344,12 +355,18 @@ def _verify(
     _, u_best, splines_best, fit_best = best
     fit_best.u = u_best
     settings_best = fx.chain_part(u_best)
+    tilts_best = _tilts(problem, part, u_best[index_a])
 
     def predict_fixed(i: int, s: float) -> np.ndarray:
-        return problem.output(i, [splines_best[i]], np.ones(1), s, settings_best)
+        return problem.output(i, [splines_best[i]], np.ones(1), s, settings_best, tilts_best[i])
 
     return Candidate(fx.name, fx.n_parameters, fit_best, fx.values(u_best), predict_fixed,
                      verified=True, refine_log=log)  # fmt: skip
+
+
+def _tilts(problem: Problem, fx: Effect, u: np.ndarray) -> list[float]:
+    """The body frame's tilt of ``fx`` at ``u`` on each test (:meth:`Effect.tilt_deg`)."""
+    return [fx.tilt_deg(c.conditions, u) for c in problem.cases]
 
 
 def measurement_predict(problem: Problem, fx: Effect) -> Predict:
