@@ -68,6 +68,30 @@ def trace_g(data: list[MeasuredTest], control: list[MeasuredTest]) -> float:
     return largest
 
 
+PEAK_TRACE_PCT = 0.5
+"""A hidden effect that moves the records' resultant peak by less than this (mean over the
+tests, against the effect-free control of the same noise seed: :func:`peak_trace_pct`) leaves
+the peak error to the noise: the control sets' peak errors with the true model are 0.09-0.18 %,
+so halving such an effect's peak error is below what the records resolve. There the loop's
+improvement is judged on the three channels' NRMSE, where the effect shows (a misalignment:
+0.005 % on the peak, 16-44 g on the lateral channel)."""
+
+
+def peak_trace_pct(data: list[MeasuredTest], control: list[MeasuredTest]) -> float:
+    """Mean over the tests of |resultant peak of ``data`` - of ``control``| / control's (%)."""
+    change = [abs(float(a.resultant_g.max()) / float(b.resultant_g.max()) - 1.0)
+              for a, b in zip(data, control, strict=True)]  # fmt: skip
+    return 100.0 * float(np.mean(change))
+
+
+def halved(entry: dict[str, object]) -> bool:
+    """Whether the named effect halved the error where the effect shows: the resultant's peak
+    error, or, for an effect that moves the peak by less than :data:`PEAK_TRACE_PCT`, the three
+    channels' NRMSE."""
+    key = "peak_pct" if entry.get("peak_trace_pct", math.inf) >= PEAK_TRACE_PCT else "nrmse_axes"
+    return entry["error_after"][key] <= 0.5 * entry["error_before"][key]
+
+
 def run_set(
     generator: str, hidden: str | None, pre_trigger_s: float, base: dict[str, float],
     reference: list[MeasuredTest], config: LoopConfig,
@@ -83,6 +107,7 @@ def run_set(
         hidden, seed=DATA_SEED, pre_trigger_s=pre_trigger_s
     )
     trace = trace_g(data, control)
+    peak_trace = peak_trace_pct(data, control)
     t0 = time.perf_counter()
     r = run_loop(data, replace(config, base_params=tuple(base.items())), reference).report
     best = r["effects_ranked"][0] if r["effects_ranked"] else {}
@@ -90,6 +115,7 @@ def run_set(
     return {
         "hidden": hidden,
         "trace_g": trace,
+        "peak_trace_pct": peak_trace,
         "named": r["effect"],
         "claimed": r["claimed_effects"],
         "decision": r["decision"],
@@ -141,13 +167,14 @@ def run_study(
 def summary(series: dict[str, object]) -> dict[str, object]:
     """Counts of one generator and pre-trigger: the single-effect sets named right (a set
     without a trace of its effect: nothing claimed), the controls with nothing claimed, the
-    named sets with a trace whose peak error was at least halved."""
+    named sets with a trace whose error was at least halved where the effect shows
+    (:func:`halved`), and how many of those were judged on the channels' NRMSE because their
+    effect leaves the peak to the noise."""
     sets = [s for s in series["sets"] if "error" not in s]
     single = [s for s in sets if s["hidden"] is not None]
     named = [s for s in single if s["right"]]
     traced = [s for s in named if s.get("trace_g", math.inf) >= NO_TRACE_G]
-    halved = [s for s in traced
-              if s["error_after"]["peak_pct"] <= 0.5 * s["error_before"]["peak_pct"]]  # fmt: skip
+    unmoved = [s for s in traced if s.get("peak_trace_pct", math.inf) < PEAK_TRACE_PCT]
     return {
         "single_effect_sets": len(single),
         "without_trace": len(single) - len([s for s in single
@@ -155,7 +182,8 @@ def summary(series: dict[str, object]) -> dict[str, object]:
         "named_right": len(named),
         "named_with_trace": len(traced),
         "control_clean": all(not s["claimed"] for s in sets if s["hidden"] is None),
-        "peak_error_halved_where_named": len(halved),
+        "error_halved_where_named": len([s for s in traced if halved(s)]),
+        "peak_unmoved_where_named": len(unmoved),
         "failed": len(series["sets"]) - len(sets),
     }
 
@@ -173,20 +201,22 @@ def markdown(study: dict[str, object]) -> str:
         lines += [
             f"## {series['generator']}, pre-trigger {1e3 * series['pre_trigger_s']:g} ms", "",
             f"Named right: **{c['named_right']} of {c['single_effect_sets']}** single-effect "
-            f"sets{_without_trace(c)}; control clean: {c['control_clean']}; peak error halved on "
-            f"{c['peak_error_halved_where_named']} of the {c['named_with_trace']} named with a "
-            f"trace; failed sets: {c['failed']}. Reference calibration "
+            f"sets{_without_trace(c)}; control clean: {c['control_clean']}; error halved where "
+            f"the effect shows on {c['error_halved_where_named']} of the "
+            f"{c['named_with_trace']} named with a trace ({c['peak_unmoved_where_named']} "
+            f"judged on the NRMSE of the 3 axes: their effect moves the peak by less than "
+            f"{PEAK_TRACE_PCT:g} %); failed sets: {c['failed']}. Reference calibration "
             f"{series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
-            "| hidden effect | trace g | named | claimed | peak % before -> after "
+            "| hidden effect | trace g | peak trace % | named | claimed | peak % before -> after "
             "| NRMSE before -> after "
             "| NRMSE 3 axes before -> after | velocity change % before -> after | fitted "
             "| loop s |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]  # fmt: skip
         for s in series["sets"]:
             if "error" in s:
-                lines.append(f"| {s['hidden']} | | failed: {s['error']} | | | | | | | |")
+                lines.append(f"| {s['hidden']} | | | failed: {s['error']} | | | | | | | |")
                 continue
             b, a = s["error_before"], s["error_after"]
             fitted = ", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
@@ -194,7 +224,7 @@ def markdown(study: dict[str, object]) -> str:
                 else ""  # fmt: skip
             mark = "" if s["right"] else " (wrong)" if s["named"] else ""
             lines.append(
-                f"| {s['hidden'] or 'none (control)'} | {_trace(s)} | "
+                f"| {s['hidden'] or 'none (control)'} | {_trace(s)} | {_peak_trace(s)} | "
                 f"{s['named'] or 'none'}{mark} | "
                 f"{', '.join(s['claimed']) or '-'} | {b['peak_pct']:.2f} -> {a['peak_pct']:.2f} | "
                 f"{b['nrmse']:.3f} -> {a['nrmse']:.3f} | "
@@ -208,6 +238,11 @@ def markdown(study: dict[str, object]) -> str:
 def _trace(entry: dict[str, object]) -> str:
     value = entry.get("trace_g")
     return "-" if value is None or entry["hidden"] is None else f"{value:.3g}"
+
+
+def _peak_trace(entry: dict[str, object]) -> str:
+    value = entry.get("peak_trace_pct")
+    return "-" if value is None or entry["hidden"] is None else f"{value:.2g}"
 
 
 def _without_trace(counts: dict[str, object]) -> str:

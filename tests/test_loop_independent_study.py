@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from example_helpers import import_example
 from headform_lab.loop.config import LoopConfig
 
@@ -23,7 +25,9 @@ def test_study_names_the_gain_keeps_the_control_clean_and_writes_its_files(tmp_p
     counts = study.summary(series)
     assert counts == {"single_effect_sets": 1, "without_trace": 0, "named_right": 1,
                       "named_with_trace": 1, "control_clean": True,
-                      "peak_error_halved_where_named": 1, "failed": 0}  # fmt: skip
+                      "error_halved_where_named": 1, "peak_unmoved_where_named": 0,
+                      "failed": 0}  # fmt: skip
+    assert gain["peak_trace_pct"] == pytest.approx(5.0, rel=1e-6)  # the hidden gain, 0.95
     assert json.loads((tmp_path / "study.json").read_text()) == result
     assert "Named right: **1 of 1**" in (tmp_path / "study.md").read_text()
     assert (tmp_path / "errors.png").stat().st_size > 10_000
@@ -38,3 +42,21 @@ def test_a_set_without_a_trace_of_its_effect_is_told_from_one_with() -> None:
     gain = make("sensor_gain_error", seed=study.DATA_SEED, pre_trigger_s=0.001)
     assert study.trace_g(friction, control) < study.NO_TRACE_G
     assert study.trace_g(gain, control) > 0.04 * max(float(t.resultant_g.max()) for t in control)
+
+
+def test_an_effect_that_leaves_the_peak_is_judged_on_the_channels() -> None:
+    """A tilt without spin turns the sphere's axes: the resultant's peak stays (below
+    PEAK_TRACE_PCT, to the noise) while the lateral channel carries the effect, so the error
+    that must halve is the three channels' NRMSE; a gain moves the peak and is judged there."""
+    make = study.GENERATORS["sphere"]
+    control = make(None, seed=study.DATA_SEED, pre_trigger_s=0.001)
+    tilted = make("impact_misalignment", seed=study.DATA_SEED, pre_trigger_s=0.001,
+                  values={"tilt_deg": 3.0, "spin_rad_per_s": 0.0})  # fmt: skip
+    assert study.peak_trace_pct(tilted, control) < 0.1 * study.PEAK_TRACE_PCT
+    assert study.trace_g(tilted, control) > 10.0
+    entry = {"peak_trace_pct": study.peak_trace_pct(tilted, control),
+             "error_before": {"peak_pct": 0.14, "nrmse_axes": 0.039},
+             "error_after": {"peak_pct": 0.21, "nrmse_axes": 0.004}}  # fmt: skip
+    assert study.halved(entry)
+    entry["peak_trace_pct"] = study.PEAK_TRACE_PCT
+    assert not study.halved(entry)
