@@ -68,28 +68,25 @@ def trace_g(data: list[MeasuredTest], control: list[MeasuredTest]) -> float:
     return largest
 
 
-PEAK_TRACE_PCT = 0.5
-"""A hidden effect that moves the records' resultant peak by less than this (mean over the
-tests, against the effect-free control of the same noise seed: :func:`peak_trace_pct`) leaves
-the peak error to the noise: the control sets' peak errors with the true model are 0.09-0.18 %,
-so halving such an effect's peak error is below what the records resolve. There the loop's
-improvement is judged on the three channels' NRMSE, where the effect shows (a misalignment:
-0.005 % on the peak, 16-44 g on the lateral channel)."""
-
-
 def peak_trace_pct(data: list[MeasuredTest], control: list[MeasuredTest]) -> float:
-    """Mean over the tests of |resultant peak of ``data`` - of ``control``| / control's (%)."""
+    """Mean over the tests of |resultant peak of ``data`` - of ``control``| / control's (%): how
+    far the hidden effect moved the peak (the same noise seed, so the change is the effect's)."""
     change = [abs(float(a.resultant_g.max()) / float(b.resultant_g.max()) - 1.0)
               for a, b in zip(data, control, strict=True)]  # fmt: skip
     return 100.0 * float(np.mean(change))
 
 
-def halved(entry: dict[str, object]) -> bool:
-    """Whether the named effect halved the error where the effect shows: the resultant's peak
-    error, or, for an effect that moves the peak by less than :data:`PEAK_TRACE_PCT`, the three
-    channels' NRMSE."""
-    key = "peak_pct" if entry.get("peak_trace_pct", math.inf) >= PEAK_TRACE_PCT else "nrmse_axes"
-    return entry["error_after"][key] <= 0.5 * entry["error_before"][key]
+def halved(entry: dict[str, object], control: dict[str, float] | None = None) -> bool:
+    """Whether the named effect halved the error where the effect shows, against the noise the
+    effect-free ``control`` set leaves with the true model (its errors after; None: no noise
+    allowance). The error is the resultant's peak error, or the three channels' NRMSE for an
+    effect that moves the peak by less than the control's peak error (a misalignment: 0.002-0.06
+    % against 0.09-0.18 %: its trace is on the lateral channel); it has halved when it is at
+    most half of before or no larger than the control's (an error at the noise cannot halve)."""
+    noise = control or {"peak_pct": 0.0, "nrmse_axes": 0.0}
+    moved = entry.get("peak_trace_pct", math.inf) >= noise["peak_pct"]
+    key = "peak_pct" if moved else "nrmse_axes"
+    return entry["error_after"][key] <= max(0.5 * entry["error_before"][key], noise[key])
 
 
 def run_set(
@@ -168,13 +165,16 @@ def summary(series: dict[str, object]) -> dict[str, object]:
     """Counts of one generator and pre-trigger: the single-effect sets named right (a set
     without a trace of its effect: nothing claimed), the controls with nothing claimed, the
     named sets with a trace whose error was at least halved where the effect shows
-    (:func:`halved`), and how many of those were judged on the channels' NRMSE because their
-    effect leaves the peak to the noise."""
+    (:func:`halved`, against the series' control), and how many of those were judged on the
+    channels' NRMSE because their effect leaves the peak to the noise."""
     sets = [s for s in series["sets"] if "error" not in s]
     single = [s for s in sets if s["hidden"] is not None]
     named = [s for s in single if s["right"]]
     traced = [s for s in named if s.get("trace_g", math.inf) >= NO_TRACE_G]
-    unmoved = [s for s in traced if s.get("peak_trace_pct", math.inf) < PEAK_TRACE_PCT]
+    controls = [s["error_after"] for s in sets if s["hidden"] is None]
+    control = controls[0] if controls else None
+    unmoved = [s for s in traced
+               if control and s.get("peak_trace_pct", math.inf) < control["peak_pct"]]  # fmt: skip
     return {
         "single_effect_sets": len(single),
         "without_trace": len(single) - len([s for s in single
@@ -182,7 +182,7 @@ def summary(series: dict[str, object]) -> dict[str, object]:
         "named_right": len(named),
         "named_with_trace": len(traced),
         "control_clean": all(not s["claimed"] for s in sets if s["hidden"] is None),
-        "error_halved_where_named": len([s for s in traced if halved(s)]),
+        "error_halved_where_named": len([s for s in traced if halved(s, control)]),
         "peak_unmoved_where_named": len(unmoved),
         "failed": len(series["sets"]) - len(sets),
     }
@@ -203,9 +203,10 @@ def markdown(study: dict[str, object]) -> str:
             f"Named right: **{c['named_right']} of {c['single_effect_sets']}** single-effect "
             f"sets{_without_trace(c)}; control clean: {c['control_clean']}; error halved where "
             f"the effect shows on {c['error_halved_where_named']} of the "
-            f"{c['named_with_trace']} named with a trace ({c['peak_unmoved_where_named']} "
-            f"judged on the NRMSE of the 3 axes: their effect moves the peak by less than "
-            f"{PEAK_TRACE_PCT:g} %); failed sets: {c['failed']}. Reference calibration "
+            f"{c['named_with_trace']} named with a trace (at most half of before or within "
+            f"the control's error; {c['peak_unmoved_where_named']} judged on the NRMSE of the 3 "
+            f"axes: their effect moves the peak by less than the control's peak error); failed "
+            f"sets: {c['failed']}. Reference calibration "
             f"{series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
             "| hidden effect | trace g | peak trace % | named | claimed | peak % before -> after "

@@ -45,18 +45,24 @@ def test_a_set_without_a_trace_of_its_effect_is_told_from_one_with() -> None:
 
 
 def test_an_effect_that_leaves_the_peak_is_judged_on_the_channels() -> None:
-    """A tilt without spin turns the sphere's axes: the resultant's peak stays (below
-    PEAK_TRACE_PCT, to the noise) while the lateral channel carries the effect, so the error
-    that must halve is the three channels' NRMSE; a gain moves the peak and is judged there."""
+    """A tilt without spin turns the sphere's axes: the resultant's peak stays (its change is
+    far below the noise's share of a control's peak error) while the lateral channel carries
+    the effect, so the error that must halve is the three channels' NRMSE; an error at the
+    control's own is as good as the data allow; without a control the peak must halve."""
     make = study.GENERATORS["sphere"]
     control = make(None, seed=study.DATA_SEED, pre_trigger_s=0.001)
     tilted = make("impact_misalignment", seed=study.DATA_SEED, pre_trigger_s=0.001,
                   values={"tilt_deg": 3.0, "spin_rad_per_s": 0.0})  # fmt: skip
-    assert study.peak_trace_pct(tilted, control) < 0.1 * study.PEAK_TRACE_PCT
+    noise = {"peak_pct": 0.09, "nrmse_axes": 0.003}
+    assert study.peak_trace_pct(tilted, control) < 0.1 * noise["peak_pct"]
     assert study.trace_g(tilted, control) > 10.0
     entry = {"peak_trace_pct": study.peak_trace_pct(tilted, control),
-             "error_before": {"peak_pct": 0.14, "nrmse_axes": 0.039},
+             "error_before": {"peak_pct": 0.13, "nrmse_axes": 0.016},
              "error_after": {"peak_pct": 0.21, "nrmse_axes": 0.004}}  # fmt: skip
-    assert study.halved(entry)
-    entry["peak_trace_pct"] = study.PEAK_TRACE_PCT
-    assert not study.halved(entry)
+    assert study.halved(entry, noise) and not study.halved(entry)
+    entry["error_after"]["nrmse_axes"] = 0.009
+    assert not study.halved(entry, noise)
+    filtered = {"peak_trace_pct": 0.32, "error_before": {"peak_pct": 0.24, "nrmse_axes": 0.01},
+                "error_after": {"peak_pct": 0.16, "nrmse_axes": 0.003}}  # fmt: skip
+    assert study.halved(filtered, {"peak_pct": 0.18, "nrmse_axes": 0.003})
+    assert not study.halved(filtered, {"peak_pct": 0.14, "nrmse_axes": 0.003})

@@ -798,7 +798,8 @@ EFFECTS: dict[str, Effect] = {
                 EffectParameter("spin_rad_per_s", 0.0, 15.0, tolerance=1.0),
             ),
             description="headform axis tilted from the declared angle about y (-6..6 deg) and a "
-            "spin about y at impact (-15..15 rad/s), the same in every test",
+            "spin about y at impact (-15..15 rad/s), the same in every test; the loop turns "
+            "the skin mesh with the tilt, and a paired reference's mismatch with the axes",
             signatures="lateral (body x) channel proportional to the tilt; rotation; small change "
             "of the resultant",
             scalar_identifiable=False,
