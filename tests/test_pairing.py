@@ -119,10 +119,11 @@ def test_a_data_set_equal_to_its_reference_is_predicted_exactly() -> None:
 def test_a_tilted_data_set_is_predicted_as_its_reference_in_turned_axes() -> None:
     """Data that are the reference record seen from axes tilted by 3 deg (a sphere with its
     centre of gravity at its centre, tilted without spin) are predicted exactly by the
-    misalignment at its true tilt: the loop turns the skin mesh with the tilt (the model's
+    misalignment at its true tilt: the effect turns the skin mesh with the tilt (the model's
     change is then the axes' turn alone) and the reference's mismatch with it (M(t) - Q D =
-    Q R). Without the turns it misses by more than half the tilt's lateral signal (measured: 21
-    g against 16 g, the default mesh's orientation error)."""
+    Q R). With the mesh turned but not the mismatch it misses by 3.9 g (the mismatch's share
+    of the lateral channel), with neither by 21 g against the tilt's 16 g lateral signal (the
+    default mesh's orientation error)."""
     tests = (SyntheticTest("adult_0500", "adult", 0.5),)
     reference = independent_dataset(None, tests=tests, seed=2)
     tilt = 3.0
@@ -139,8 +140,10 @@ def test_a_tilted_data_set_is_predicted_as_its_reference_in_turned_axes() -> Non
     lateral = np.abs(case.measured_g[:, 0]).max()
     assert lateral > 10.0  # g: the tilt's signal on x
     assert np.abs(y - case.measured_g).max() < 1e-6 * lateral
-    trace = simulate_trace(*fx.apply_to_test(case.conditions, case.params, case.drop,
-                                             fx.values(u)))  # fmt: skip
+    turned_mesh_only = problem.output(0, [model_spline(problem, 0, fx, u)], np.ones(1), shift)
+    assert np.abs(turned_mesh_only - case.measured_g).max() > 0.1 * lateral
+    params, drop = fx.apply_to_test(case.conditions, case.params, case.drop, fx.values(u))
+    trace = simulate_trace(replace(params, mesh_turn_deg=0.0), drop)
     spline = sampled_trace(trace.time_s, trace.accel_g, *case.domain_s,
                            case.conditions.sample_rate_hz)  # fmt: skip
     plain = problem.output(0, [spline], np.ones(1), shift)

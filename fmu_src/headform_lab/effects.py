@@ -472,9 +472,9 @@ class Effect:
 
     def tilt_deg(self, conditions: TestConditions, u: np.ndarray) -> float:
         """The turn of the body frame about y (deg) that the effect (or a pair's components)
-        makes on a test of these conditions at ``u``: 0 for an effect that turns none. The loop
-        turns the skin mesh with it and the anchored prediction turns the reference's mismatch
-        (:func:`frame_turn`, :meth:`headform_lab.loop.dataset.Problem.output`)."""
+        makes on a test of these conditions at ``u``: 0 for an effect that turns none. The
+        anchored prediction turns the reference's mismatch with it (:func:`frame_turn`,
+        :meth:`headform_lab.loop.dataset.Problem.output`)."""
         if not self.applies_to(conditions):
             return 0.0
         tilt, start = 0.0, 0
@@ -664,8 +664,12 @@ def _height(p: HeadformParams, c: DropConditions, v: dict) -> tuple[HeadformPara
 def _misalign(
     p: HeadformParams, c: DropConditions, v: dict
 ) -> tuple[HeadformParams, DropConditions]:
+    """The headform tilted and spun; its skin mesh turned with the tilt, so that the plate
+    meets the mesh where it meets it in the declared drop: the tilt's change is then free of the
+    mesh's orientation error (the default mesh's 500 mm peak moves +2.5 % at 3 deg unturned;
+    turned, a sphere with its CG at its centre only turns its axes, as it physically does)."""
     w = c.angular_velocity_rad_per_s
-    return p, replace(
+    return replace(p, mesh_turn_deg=p.mesh_turn_deg + v["tilt_deg"]), replace(
         c,
         impact_angle_deg=c.impact_angle_deg + v["tilt_deg"],
         angular_velocity_rad_per_s=(w[0], w[1] + v["spin_rad_per_s"], w[2]),
@@ -798,8 +802,8 @@ EFFECTS: dict[str, Effect] = {
                 EffectParameter("spin_rad_per_s", 0.0, 15.0, tolerance=1.0),
             ),
             description="headform axis tilted from the declared angle about y (-6..6 deg) and a "
-            "spin about y at impact (-15..15 rad/s), the same in every test; the loop turns "
-            "the skin mesh with the tilt, and a paired reference's mismatch with the axes",
+            "spin about y at impact (-15..15 rad/s), the same in every test; the skin mesh "
+            "turns with the tilt, and a paired reference's mismatch with the axes",
             signatures="lateral (body x) channel proportional to the tilt; rotation; small change "
             "of the resultant",
             scalar_identifiable=False,

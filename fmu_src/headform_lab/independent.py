@@ -133,9 +133,11 @@ _TRANSLATED = {
     "skin_c10_pa", "skin_c01_pa", "skin_relaxation_modulus_pa", "skin_relaxation_time_s",
     "friction_coefficient", "support_stiffness_n_per_m", "support_mass_kg",
     "mass_kg", "diameter_m", "inertia_kg_m2", "cg_offset_m", "accel_offset_m", "headform",
+    "mesh_turn_deg",
 }  # fmt: skip
 """HeadformParams fields that :func:`sphere_from_params` translates (any other change is refused:
-a new effect needs its own translation)."""
+a new effect needs its own translation); the FE mesh's turn (a misalignment's) has nothing to
+translate: the sphere has no mesh."""
 
 
 def sphere_from_params(params: HeadformParams, nominal: HeadformParams) -> SphereModel:

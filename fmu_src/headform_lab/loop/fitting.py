@@ -189,19 +189,11 @@ def _quad_terms(u: np.ndarray) -> np.ndarray:
 
 def model_inputs(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> Inputs:
     """The solver inputs of test i with the model effect ``fx`` at ``u`` where it applies (an
-    effect restricted to a set-up leaves the other set-ups' tests as they are). An effect that
-    tilts the body frame (:meth:`Effect.tilt_deg`) turns the skin mesh with it, so that the
-    plate meets the mesh where it met the base model's: the change is then the tilt's, free of
-    the mesh's orientation error (the default mesh's 500 mm peak moves +2.5 % at 3 deg, the
-    turned mesh's not at all)."""
+    effect restricted to a set-up leaves the other set-ups' tests as they are)."""
     c = problem.cases[i]
     if fx is None:
         return c.params, c.drop
-    params, drop = fx.apply_to_test(c.conditions, c.params, c.drop, fx.values(u))
-    tilt = fx.tilt_deg(c.conditions, u)
-    if tilt:
-        params = replace(params, mesh_turn_deg=params.mesh_turn_deg + tilt).validate()
-    return params, drop
+    return fx.apply_to_test(c.conditions, c.params, c.drop, fx.values(u))
 
 
 def model_spline(problem: Problem, i: int, fx: Effect | None, u: np.ndarray) -> CubicSpline:
