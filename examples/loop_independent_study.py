@@ -76,15 +76,22 @@ def peak_trace_pct(data: list[MeasuredTest], control: list[MeasuredTest]) -> flo
     return 100.0 * float(np.mean(change))
 
 
+PEAK_NOISE_FACTOR = 2.0
+"""An effect whose change of the records' peak (:func:`peak_trace_pct`) is below this many
+times the peak error the series' control leaves with the true model (the noise's share: 0.09-0.18
+%) cannot be judged by the peak. A misalignment moves it by 0.002-0.12 % (its trace is on the
+lateral channel): at once the control's error, a coin flip between the two readings."""
+
+
 def halved(entry: dict[str, object], control: dict[str, float] | None = None) -> bool:
     """Whether the named effect halved the error where the effect shows, against the noise the
     effect-free ``control`` set leaves with the true model (its errors after; None: no noise
     allowance). The error is the resultant's peak error, or the three channels' NRMSE for an
-    effect that moves the peak by less than the control's peak error (a misalignment: 0.002-0.06
-    % against 0.09-0.18 %: its trace is on the lateral channel); it has halved when it is at
-    most half of before or no larger than the control's (an error at the noise cannot halve)."""
+    effect that moves the peak by less than :data:`PEAK_NOISE_FACTOR` times the control's peak
+    error; it has halved when it is at most half of before or no larger than the control's (an
+    error at the noise cannot halve)."""
     noise = control or {"peak_pct": 0.0, "nrmse_axes": 0.0}
-    moved = entry.get("peak_trace_pct", math.inf) >= noise["peak_pct"]
+    moved = entry.get("peak_trace_pct", math.inf) >= PEAK_NOISE_FACTOR * noise["peak_pct"]
     key = "peak_pct" if moved else "nrmse_axes"
     return entry["error_after"][key] <= max(0.5 * entry["error_before"][key], noise[key])
 
@@ -173,8 +180,8 @@ def summary(series: dict[str, object]) -> dict[str, object]:
     traced = [s for s in named if s.get("trace_g", math.inf) >= NO_TRACE_G]
     controls = [s["error_after"] for s in sets if s["hidden"] is None]
     control = controls[0] if controls else None
-    unmoved = [s for s in traced
-               if control and s.get("peak_trace_pct", math.inf) < control["peak_pct"]]  # fmt: skip
+    unmoved = [s for s in traced if control and s.get("peak_trace_pct", math.inf)
+               < PEAK_NOISE_FACTOR * control["peak_pct"]]  # fmt: skip
     return {
         "single_effect_sets": len(single),
         "without_trace": len(single) - len([s for s in single
@@ -205,8 +212,8 @@ def markdown(study: dict[str, object]) -> str:
             f"the effect shows on {c['error_halved_where_named']} of the "
             f"{c['named_with_trace']} named with a trace (at most half of before or within "
             f"the control's error; {c['peak_unmoved_where_named']} judged on the NRMSE of the 3 "
-            f"axes: their effect moves the peak by less than the control's peak error); failed "
-            f"sets: {c['failed']}. Reference calibration "
+            f"axes: their effect moves the peak by less than {PEAK_NOISE_FACTOR:g} x the "
+            f"control's peak error); failed sets: {c['failed']}. Reference calibration "
             f"{series['calibration_s']:.0f} s "
             f"(at a bound: {', '.join(series['calibration_at_bound']) or 'none'}).", "",
             "| hidden effect | trace g | peak trace % | named | claimed | peak % before -> after "

@@ -62,7 +62,12 @@ def test_an_effect_that_leaves_the_peak_is_judged_on_the_channels() -> None:
     assert study.halved(entry, noise) and not study.halved(entry)
     entry["error_after"]["nrmse_axes"] = 0.009
     assert not study.halved(entry, noise)
-    filtered = {"peak_trace_pct": 0.32, "error_before": {"peak_pct": 0.24, "nrmse_axes": 0.01},
-                "error_after": {"peak_pct": 0.16, "nrmse_axes": 0.003}}  # fmt: skip
-    assert study.halved(filtered, {"peak_pct": 0.18, "nrmse_axes": 0.003})
-    assert not study.halved(filtered, {"peak_pct": 0.14, "nrmse_axes": 0.003})
+    offset = {"peak_trace_pct": 0.45, "error_before": {"peak_pct": 0.53, "nrmse_axes": 0.006},
+              "error_after": {"peak_pct": 0.20, "nrmse_axes": 0.004}}  # fmt: skip
+    assert study.halved(offset, {"peak_pct": 0.18, "nrmse_axes": 0.003})  # judged on the peak
+    offset["error_after"]["peak_pct"] = 0.3
+    assert not study.halved(offset, {"peak_pct": 0.18, "nrmse_axes": 0.003})
+    near_noise = {"peak_trace_pct": 0.7, "error_before": {"peak_pct": 0.4, "nrmse_axes": 0.01},
+                  "error_after": {"peak_pct": 0.25, "nrmse_axes": 0.01}}  # fmt: skip
+    assert study.halved(near_noise, {"peak_pct": 0.3, "nrmse_axes": 0.003})  # at the control's
+    assert not study.halved(near_noise, {"peak_pct": 0.2, "nrmse_axes": 0.003})
