@@ -12,7 +12,12 @@ from headform.params import G_UNIT_M_PER_S2
 from headform_lab.independent import independent_dataset
 from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import set_up
-from headform_lab.loop.errors import delta_v_m_per_s, series_errors, velocity_change_note
+from headform_lab.loop.errors import (
+    delta_v_m_per_s,
+    peak_note,
+    series_errors,
+    velocity_change_note,
+)
 from headform_lab.synthetic import SyntheticTest
 
 ONE = (SyntheticTest("adult_0500", "adult", 0.5),)
@@ -66,3 +71,13 @@ def test_the_report_says_when_the_velocity_change_is_left_unexplained() -> None:
     # the sphere's stiffness x 0.8 read as a viscoelastic change (the independent study)
     brought = velocity_change_note({"delta_v_pct": 0.25}, {"delta_v_pct": 2.79})
     assert "2.8 %" in brought and "0.2 %" in brought and "data do not show" in brought
+
+
+def test_the_report_says_when_the_decision_gives_up_the_peak() -> None:
+    """The sphere's misalignment (the independent study): named, its fit trades the resultant's
+    peak (0.14 -> 1.13 %) for the lateral channel; the other law's (0.20 -> 0.25 %) is noise."""
+    given_up = peak_note({"peak_pct": 0.14}, {"peak_pct": 1.13})
+    assert "1.13 %" in given_up and "0.14 %" in given_up and "trades the peak" in given_up
+    assert peak_note({"peak_pct": 0.20}, {"peak_pct": 0.25}) == ""
+    assert peak_note({"peak_pct": 8.4}, {"peak_pct": 2.3}) == ""
+    assert peak_note({"peak_pct": None}, {"peak_pct": 1.0}) == ""

@@ -311,6 +311,8 @@ def markdown(result: LoopResult) -> str:
         lines.append(f"| {label} | " + " | ".join(_fmt(r[key].get(k)) for k in keys) + " |")
     if r.get("velocity_change_note"):
         lines += ["", f"Momentum: {r['velocity_change_note']}."]
+    if r.get("peak_note"):
+        lines += ["", f"Peak: {r['peak_note']}."]
     lines += ["", "## Effects ranked", "",
               "Score = dBIC = (chi2 - chi2_none) / c + k ln n_eff (lower is better); dLOO = "
               "leave-one-test-out chi2 gain / c; claim when both < "

@@ -102,6 +102,27 @@ def velocity_change_note(before: dict[str, float | None], after: dict[str, float
     )
 
 
+PEAK_WORSENED_PCT = 0.5
+"""Percentage points by which the decision's mean |peak error| may exceed the base model's
+before the report says the decision gives up the peak: above the noise's share of a peak error
+(0.09-0.18 % on the independent study's effect-free controls)."""
+
+
+def peak_note(before: dict[str, float | None], after: dict[str, float | None]) -> str:
+    """The report's sentence when the decision's prediction misses the resultant's peak by more
+    than the base model did (by :data:`PEAK_WORSENED_PCT` points): the effect's fitted values
+    trade the peak for the rest of the records (a response of the data the effect's model form
+    does not have, the sphere's rolling friction under a misalignment); empty otherwise."""
+    b, a = before.get("peak_pct"), after.get("peak_pct")
+    if a is None or b is None or a <= b + PEAK_WORSENED_PCT:
+        return ""
+    return (
+        f"the decision's prediction misses the resultant's peak by {a:.2f} % on average where "
+        f"the base model missed it by {b:.2f} %: the fitted effect trades the peak for the "
+        "records' other features, a response of the data its model form does not have in full"
+    )
+
+
 def set_errors(per_test: list[dict[str, float | None]]) -> dict[str, float | None]:
     out: dict[str, float | None] = {}
     for key in ERROR_KEYS:

@@ -19,6 +19,7 @@ from headform_lab.loop.config import LoopConfig
 from headform_lab.loop.dataset import Case, Problem, ScalarDataset, noise_groups, scalar_metrics
 from headform_lab.loop.errors import (
     delta_v_m_per_s,
+    peak_note,
     scalar_errors,
     series_errors,
     set_errors,
@@ -106,6 +107,7 @@ def build_result(
         "error_before": set_before,
         "error_after": set_after,
         "velocity_change_note": velocity_change_note(set_before, set_after),
+        "peak_note": peak_note(set_before, set_after),
         "per_test": per_test,
         "data": _data_entry(problem, data),
         "statistics": _statistics(problem, sel, config),
