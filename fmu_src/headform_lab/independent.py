@@ -32,7 +32,11 @@ How it differs from the FE model (what the loop meets as model-form mismatch): a
 two agree in peak and HIC36 (adult 246 / 885 here, the FE's calibrated 255 / 875 in version 2),
 but the sphere's pulse lasts about 4 ms against the FE's 3.2 ms (the seed reports laboratory
 pulses longer than its model's) and its peak grows more slowly with speed (880 mm: 416 g here,
-509 g for the FE, 405 g in the laboratory).
+509 g for the FE, 405 g in the laboratory). A spin at impact meets the plate through Coulomb
+friction at one point of a rigid ball, which slips until it rolls: at 500 mm and 6 rad/s a
+lateral pulse of 44.5 g, where the FE's skin sticks and shears (7.4 g; 14.6 g at 12 rad/s),
+and the resultant's peak stays (the FE's falls 0.7 % at 12 rad/s): a misalignment's spin is
+the sphere's strongest difference of model form.
 """
 
 from __future__ import annotations
