@@ -9,6 +9,7 @@ purpose (they are the acceptance criteria).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -245,7 +246,7 @@ def test_a_mesh_turned_with_the_impact_angle_gives_the_vertical_drop_in_turned_a
     p = preset("adult", mesh="seed")
     assert p.cg_offset_m == (0.0, 0.0, 0.0) and p.accel_offset_m == (0.0, 0.0, 0.0)
     tilted = DropConditions(drop_height_m=0.5, impact_angle_deg=angle_deg)
-    turned = HeadformParams(**{**p.__dict__, "mesh_turn_deg": angle_deg})
+    turned = replace(p, mesh_turn_deg=angle_deg)
     vertical, turned, plain = (
         _accel_history(q, c) for q, c in ((p, DropConditions(drop_height_m=0.5)),
                                           (turned, tilted), (p, tilted))
