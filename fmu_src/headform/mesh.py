@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from headform.rigid import y_rotation
+
 QUARTER_PI = 0.25 * np.pi
 
 
@@ -50,8 +52,7 @@ class SkinMesh:
     @property
     def pole_axis(self) -> np.ndarray:
         """Unit vector from the sphere centre to the mesh's pole, body frame."""
-        t = np.radians(self.turn_deg)
-        return np.array([np.sin(t), 0.0, -np.cos(t)])
+        return _turned(np.array([0.0, 0.0, -1.0]), self.turn_deg)
 
     @property
     def inner_nodes(self) -> np.ndarray:
@@ -60,6 +61,13 @@ class SkinMesh:
     @property
     def outer_nodes(self) -> np.ndarray:
         return np.arange(self.n_surface_nodes) + self.n_layers * self.n_surface_nodes
+
+
+def _turned(points: np.ndarray, turn_deg: float) -> np.ndarray:
+    """Body-frame points (rows) turned with the headform's impact angle ``turn_deg``: by
+    R_y(turn)^T, which takes the body direction that meets the plate at that angle to the
+    pole's (:func:`headform.rigid.y_rotation`)."""
+    return points @ y_rotation(np.radians(turn_deg))
 
 
 def polar_grading(theta: np.ndarray, grading: float) -> np.ndarray:
@@ -185,9 +193,7 @@ def build_skin_mesh(
     unit, quads = _cube_sphere_lower_hemisphere(n, side_rows, pole_grading)
     radii = np.linspace(inner_radius_m, outer_radius_m, n_layers + 1)
     ns = unit.shape[0]
-    t = np.radians(turn_deg)
-    c, s = np.cos(t), np.sin(t)
-    unit = unit @ np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    unit = _turned(unit, turn_deg)
     nodes = np.concatenate([r * unit for r in radii])
     hexes = np.empty((quads.shape[0] * n_layers, 8), dtype=np.int64)
     for k in range(n_layers):

@@ -71,6 +71,13 @@ def axis_angle_quaternion(axis: np.ndarray, angle_rad: float) -> np.ndarray:
     return np.concatenate([[math.cos(0.5 * angle_rad)], math.sin(0.5 * angle_rad) * a])
 
 
+def y_rotation(angle_rad: float) -> np.ndarray:
+    """R_y, the rotation by ``angle_rad`` about the y axis (z towards x): the body -> world
+    rotation of the headform turned by that impact angle (``axis_angle_quaternion(e_y, a)``)."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
 def shift_tensor(d: np.ndarray) -> np.ndarray:
     """Parallel-axis tensor |d|^2 I - d d^T (per unit mass)."""
     d = np.asarray(d, dtype=float)

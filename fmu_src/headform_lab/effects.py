@@ -37,6 +37,7 @@ from scipy.interpolate import CubicSpline
 
 from headform.filters import cfc_filter
 from headform.params import RANGES, DropConditions, HeadformParams, InvalidParameterError
+from headform.rigid import y_rotation
 from headform_lab.identification import LAWS
 from headform_lab.records import FILTERS, TestConditions
 
@@ -680,9 +681,7 @@ def frame_turn(tilt_deg: float) -> np.ndarray:
     """Q (3 x 3) of a body frame tilted by ``tilt_deg`` about y: the solver turns the headform
     body to world by R_y(impact angle), so the tilt turns a base body-frame vector a into
     Q a = R_y(tilt)^T a."""
-    t = math.radians(tilt_deg)
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    return y_rotation(math.radians(tilt_deg)).T
 
 
 def _tilt(v: dict) -> float:
