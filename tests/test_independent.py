@@ -15,6 +15,7 @@ from headform.metrics import impact_metrics
 from headform.params import G_UNIT_M_PER_S2, GRAVITY_M_PER_S2, DropConditions, InvalidParameterError
 from headform_lab.effects import EFFECTS, effect
 from headform_lab.independent import (
+    FRICTION_FORCE_FLOOR_N,
     INDEPENDENT_EFFECTS,
     OUTPUT_STEP_S,
     SphereModel,
@@ -123,6 +124,29 @@ def test_rotation_the_angular_impulse_of_friction_is_the_spin_change() -> None:
         -math.tan(math.radians(10.0)), rel=1e-6)  # fmt: skip
 
 
+def test_the_skin_layer_shears_below_the_coulomb_limit_and_slides_at_it() -> None:
+    """A spin meets the plate through the skin layer's shear (k_t = G A / h with its dashpot
+    eta A / h) in series with Coulomb friction: below the limit the lateral pulse grows with the
+    spin as a linear layer's does; a fast spin on a slippery plate slides at mu F_n, never
+    beyond it."""
+    lateral = []
+    for spin in (3.0, 6.0, 12.0):
+        drop = simulate_sphere(_sphere(), DropConditions(
+            drop_height_m=0.5, angular_velocity_rad_per_s=(0.0, spin, 0.0)))  # fmt: skip
+        lateral.append(np.abs(drop.accel_g[:, 0]).max())
+    assert lateral[1] / lateral[0] == pytest.approx(2.0, rel=0.05)
+    assert lateral[2] / lateral[1] == pytest.approx(2.0, rel=0.1)
+    assert 4.0 < lateral[1] < 12.0  # the FE skin's 12 g raw at 6 rad/s; a rigid ball slips, 68 g
+    for mu, spin, least in ((0.41, 6.0, 0.0), (0.1, 40.0, 0.9)):
+        drop = simulate_sphere(_sphere(friction_coefficient=mu), DropConditions(
+            drop_height_m=0.5, angular_velocity_rad_per_s=(0.0, spin, 0.0)))  # fmt: skip
+        f = drop.contact_force_n[_contact(drop)]
+        ratio = np.hypot(f[:, 0], f[:, 1]) / (mu * f[:, 2] + FRICTION_FORCE_FLOOR_N)
+        assert least <= ratio.max() <= 1.0
+        if least == 0.0:
+            assert ratio.max() < 0.2  # it sticks
+
+
 def test_calibrated_against_the_seed_laboratory_peaks_and_376_mm_hic() -> None:
     lab = {0.376: 255.0, 0.5: 301.0, 0.88: 405.0, 0.95: 428.0}
     peaks = []
@@ -173,7 +197,8 @@ def test_records_effects_show_and_read_back(tmp_path) -> None:
     assert soft.resultant_g.max() < 0.99 * base.resultant_g.max()
     ratio = np.trapezoid(low.resultant_g, low.time_s) / np.trapezoid(base.resultant_g, base.time_s)
     assert ratio == pytest.approx(math.sqrt(0.475 / 0.5), abs=0.01)
-    assert np.abs(tilt.accel_g[:, 0]).max() > 0.04 * tilt.resultant_g.max()  # lateral channel
+    # the lateral channel: the tilt's 15 g less the spin's 6 g, which pulls the other way
+    assert np.abs(tilt.accel_g[:, 0]).max() > 0.025 * tilt.resultant_g.max()
     assert np.abs(base.accel_g[:, :2]).max() < 1e-9
     for pre in (0.001, 0.005):
         tests = write_independent_dataset(tmp_path / f"pre{pre}", None, tests=one,

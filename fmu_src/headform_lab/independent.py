@@ -8,8 +8,13 @@ preset) falling onto a plate:
 
 - normal force of Hunt and Crossley, F_n = k d^n (1 + 3/2 alpha d'), d the sphere's overlap
   with the plate and d' its rate (never pulling: F_n >= 0);
-- regularised Coulomb friction at the contact point, F_t = -mu F_n v_t / sqrt(|v_t|^2 + v_r^2)
-  with v_t the slip velocity of the sphere's material point at the contact;
+- the skin layer in shear at the contact: the patch of the sphere cut by the plate, area
+  A = pi (2 R d - d^2), sheared over the skin's thickness h by the tangential displacement s of
+  the sphere's material point, a Kelvin-Voigt layer k_t = G A / h, c_t = eta A / h (G the skin's
+  shear modulus, eta the viscoelastic branch's G1 tau), in series with Coulomb friction mu F_n
+  (Dahl's smooth law: the layer's end slides at the rate |v_t| F_t / (mu F_n), so F_t tends to
+  mu F_n in sliding and never exceeds it); the layer's energy 1/2 k_t |s|^2 gives the normal
+  force its share 1/2 k_t' |s|^2, so the layer stores energy and never creates it;
 - gravity; translation and rotation of the sphere (Euler's equations in the body frame, a unit
   quaternion for the attitude), integrated by ``scipy.integrate.solve_ivp`` (DOP853);
 - optionally a plate of mass m_p on a spring of compliance c in series (support compliance).
@@ -24,19 +29,20 @@ Each library effect acts "the same physical way": the effect is applied to the h
 parameters and drop conditions exactly as the loop applies it to the solver
 (:meth:`headform_lab.effects.Effect.apply_model`), and the change of the headform parameters is
 translated into the sphere's constants by :func:`sphere_from_params`: the skin's shear modulus
-scales k, the viscoelastic branch's viscosity G1 tau scales alpha (the branch's dashpot limit:
-its relaxation time is well below the pulse), the friction coefficient is mu, the support
+scales k and is the layer's G, the viscoelastic branch's viscosity G1 tau scales alpha and is
+the layer's eta (the branch's dashpot limit: its relaxation time is well below the pulse), the
+skin's thickness is the layer's h, the friction coefficient is mu, the support
 spring and plate mass are the series plate. Measurement effects change the chain only.
 
 How it differs from the FE model (what the loop meets as model-form mismatch): at 376 mm the
 two agree in peak and HIC36 (adult 246 / 885 here, the FE's calibrated 255 / 875 in version 2),
 but the sphere's pulse lasts about 4 ms against the FE's 3.2 ms (the seed reports laboratory
 pulses longer than its model's) and its peak grows more slowly with speed (880 mm: 416 g here,
-509 g for the FE, 405 g in the laboratory). A spin at impact meets the plate through Coulomb
-friction at one point of a rigid ball, which slips until it rolls: at 500 mm and 6 rad/s a
-lateral pulse of 44.5 g, where the FE's skin sticks and shears (7.4 g; 14.6 g at 12 rad/s),
-and the resultant's peak stays (the FE's falls 0.7 % at 12 rad/s): a misalignment's spin is
-the sphere's strongest difference of model form.
+509 g for the FE, 405 g in the laboratory). A spin at impact shears the skin layer: at 500 mm
+and 6 rad/s a lateral pulse of 6.0 g raw (11.4 g at 12 rad/s), the FE's skin 12.2 g (18.8 g);
+the sphere leaves the plate rolling (spin 1.8 rad/s). Until 2026-12-24 the sphere had no
+layer, a rigid ball's Coulomb friction at one point that slipped until it rolled: 68 g raw at 6
+rad/s, which no parameter of the loop's misalignment could reach (docs/loop.md).
 """
 
 from __future__ import annotations
@@ -70,7 +76,9 @@ is held at 1.2, the low end of the range of damped polymer contacts."""
 CONTACT_EXPONENT = 1.2
 CONTACT_DAMPING_S_PER_M = 0.33
 FRICTION_SLIP_M_PER_S = 0.01
-"""Slip velocity v_r below which the regularised Coulomb friction is proportional to slip."""
+"""Slip speed v_r that smooths the friction law's |v_t| at stick (sqrt(|v_t|^2 + v_r^2))."""
+FRICTION_FORCE_FLOOR_N = 1.0
+"""Added to the Coulomb limit mu F_n in the friction law's denominator (F_n is 0 at first touch)."""
 OUTPUT_STEP_S = 5.0e-6
 STOP_AFTER_SEPARATION_S = 0.5e-3
 """Grid of the generator's raw accelerometer (200 kHz, far above any record's rate)."""
@@ -106,6 +114,12 @@ class SphereModel:
     exponent: float = CONTACT_EXPONENT
     damping_s_per_m: float = CONTACT_DAMPING_S_PER_M
     friction_coefficient: float = 0.41
+    skin_shear_modulus_pa: float = 1.12e6
+    """G of the skin layer, its tangential stiffness (:meth:`tangential_stiffness_n_per_m`)."""
+    skin_viscosity_pa_s: float = 1.189e4
+    """eta of the skin layer in shear, its tangential damping: the viscoelastic branch's G1 tau
+    (its dashpot limit, as for the normal damping)."""
+    skin_thickness_m: float = 0.014
     support_compliance_m_per_n: float = 0.0
     """0 = a rigid plate."""
     support_mass_kg: float = 5.0
@@ -116,12 +130,14 @@ class SphereModel:
             values = value if isinstance(value, tuple) else (value,)
             if not all(math.isfinite(v) for v in values):
                 raise InvalidParameterError(f.name, value, "finite numbers")
-        for name in ("mass_kg", "radius_m", "stiffness_n_per_m_n", "support_mass_kg"):
+        for name in ("mass_kg", "radius_m", "stiffness_n_per_m_n", "support_mass_kg",
+                     "skin_shear_modulus_pa", "skin_thickness_m"):
             if not getattr(self, name) > 0.0:
                 raise InvalidParameterError(name, getattr(self, name), "> 0")
         if not 1.0 <= self.exponent <= 3.0:
             raise InvalidParameterError("exponent", self.exponent, "[1, 3]")
-        for name in ("damping_s_per_m", "friction_coefficient", "support_compliance_m_per_n"):
+        for name in ("damping_s_per_m", "friction_coefficient", "support_compliance_m_per_n",
+                     "skin_viscosity_pa_s"):
             if not getattr(self, name) >= 0.0:
                 raise InvalidParameterError(name, getattr(self, name), ">= 0")
         if len(self.inertia_kg_m2) != 3 or min(self.inertia_kg_m2) <= 0.0:
@@ -130,14 +146,27 @@ class SphereModel:
             vec = getattr(self, name)
             if len(vec) != 3 or math.hypot(*vec) >= self.radius_m:
                 raise InvalidParameterError(name, vec, f"three components, |.| < {self.radius_m}")
+        if not self.skin_thickness_m < self.radius_m:
+            raise InvalidParameterError("skin_thickness_m", self.skin_thickness_m,
+                                        f"< radius_m {self.radius_m}")  # fmt: skip
         return self
+
+    def tangential_stiffness_n_per_m(self, overlap_m: float) -> tuple[float, float, float]:
+        """(k_t, dk_t / dd, c_t) of the skin layer sheared over the contact patch at overlap d:
+        the patch of a sphere cut by the plate, area A = pi (2 R d - d^2), over the skin's
+        thickness h, k_t = G A / h and its dashpot c_t = eta A / h."""
+        per_area = math.pi / self.skin_thickness_m
+        r, d = self.radius_m, overlap_m
+        area, d_area = 2.0 * r * d - d * d, 2.0 * r - 2.0 * d
+        g, eta = self.skin_shear_modulus_pa, self.skin_viscosity_pa_s
+        return g * per_area * area, g * per_area * d_area, eta * per_area * area
 
 
 _TRANSLATED = {
     "skin_c10_pa", "skin_c01_pa", "skin_relaxation_modulus_pa", "skin_relaxation_time_s",
     "friction_coefficient", "support_stiffness_n_per_m", "support_mass_kg",
-    "mass_kg", "diameter_m", "inertia_kg_m2", "cg_offset_m", "accel_offset_m", "headform",
-    "mesh_turn_deg",
+    "mass_kg", "diameter_m", "core_diameter_m", "inertia_kg_m2", "cg_offset_m", "accel_offset_m",
+    "headform", "mesh_turn_deg",
 }  # fmt: skip
 """HeadformParams fields that :func:`sphere_from_params` translates (any other change is refused:
 a new effect needs its own translation); the FE mesh's turn (a misalignment's) has nothing to
@@ -169,6 +198,9 @@ def sphere_from_params(params: HeadformParams, nominal: HeadformParams) -> Spher
         stiffness_n_per_m_n=CONTACT_STIFFNESS_N_PER_M_N * stiffness,
         damping_s_per_m=CONTACT_DAMPING_S_PER_M * viscosity,
         friction_coefficient=params.friction_coefficient,
+        skin_shear_modulus_pa=params.skin_shear_modulus_pa,
+        skin_viscosity_pa_s=params.skin_relaxation_modulus_pa * params.skin_relaxation_time_s,
+        skin_thickness_m=0.5 * (params.diameter_m - params.core_diameter_m),
         support_compliance_m_per_n=1.0 / k_support if k_support > 0.0 else 0.0,
         support_mass_kg=params.support_mass_kg,
     ).validate()
@@ -229,8 +261,9 @@ _ZERO = (0.0, 0.0, 0.0)
 
 
 class _Dynamics:
-    """State y = [x_cg (3), v_cg (3), q (4), omega_body (3), z_plate, v_plate] (world frame but
-    omega, which is in the body frame). Scalar arithmetic: the vectors are three floats."""
+    """State y = [x_cg (3), v_cg (3), q (4), omega_body (3), z_plate, v_plate, s (2)] (world
+    frame but omega, which is in the body frame; s the skin's tangential displacement). Scalar
+    arithmetic: the vectors are three floats."""
 
     def __init__(self, model: SphereModel) -> None:
         self.m = model
@@ -239,9 +272,9 @@ class _Dynamics:
         offsets = zip(model.accel_offset_m, model.cg_offset_m, strict=True)
         self.accel_b = tuple(float(a) - float(c) for a, c in offsets)
 
-    def contact(self, y: np.ndarray) -> tuple[tuple, tuple, tuple, float]:
+    def contact(self, y: np.ndarray) -> tuple[tuple, tuple, tuple, float, tuple]:
         """(contact force on the sphere (world), its torque about the CG (body), rotation,
-        overlap d >= 0)."""
+        overlap d >= 0, rate of the skin's tangential displacement s (world x, y))."""
         m = self.m
         rot = _rotation(y[6:10])
         x = (float(y[0]), float(y[1]), float(y[2]))
@@ -249,7 +282,7 @@ class _Dynamics:
         z_p = float(y[13])
         d = m.radius_m - (x[2] + c_rel[2] - z_p)
         if d <= 0.0:
-            return _ZERO, _ZERO, rot, 0.0
+            return _ZERO, _ZERO, rot, 0.0, (0.0, 0.0)
         w = _mul(rot, (float(y[10]), float(y[11]), float(y[12])))
         arm = (c_rel[0], c_rel[1], z_p - x[2])
         turn = _cross(w, arm)
@@ -257,11 +290,19 @@ class _Dynamics:
         rate = -(float(y[5]) + _cross(w, c_rel)[2] - float(y[14]))
         fn = m.stiffness_n_per_m_n * d**m.exponent * (1.0 + 1.5 * m.damping_s_per_m * rate)
         fn = max(fn, 0.0)
-        scale = m.friction_coefficient * fn / math.sqrt(
-            slip_x * slip_x + slip_y * slip_y + FRICTION_SLIP_M_PER_S**2
+        if m.friction_coefficient == 0.0:
+            force = (0.0, 0.0, fn)
+            return force, _mul_t(rot, _cross(arm, force)), rot, d, (0.0, 0.0)
+        s_x, s_y = float(y[15]), float(y[16])
+        k_t, dk_t, c_t = m.tangential_stiffness_n_per_m(d)
+        creep = math.sqrt(slip_x * slip_x + slip_y * slip_y + FRICTION_SLIP_M_PER_S**2) / (
+            m.friction_coefficient * fn + FRICTION_FORCE_FLOOR_N
         )
-        force = (-scale * slip_x, -scale * slip_y, fn)
-        return force, _mul_t(rot, _cross(arm, force)), rot, d
+        share = 1.0 / (1.0 + c_t * creep)
+        f_x, f_y = share * (k_t * s_x + c_t * slip_x), share * (k_t * s_y + c_t * slip_y)
+        force = (-f_x, -f_y, fn + 0.5 * dk_t * (s_x * s_x + s_y * s_y))
+        s_rate = (slip_x - creep * f_x, slip_y - creep * f_y)
+        return force, _mul_t(rot, _cross(arm, force)), rot, d, s_rate
 
     def _angular_acceleration(self, y: np.ndarray, torque_b: tuple) -> tuple[float, float, float]:
         i = self.inertia
@@ -271,7 +312,7 @@ class _Dynamics:
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         m = self.m
-        force, torque_b, _, _ = self.contact(y)
+        force, torque_b, _, _, s_rate = self.contact(y)
         q0, q1, q2, q3 = (float(c) for c in y[6:10])
         ox, oy, oz = float(y[10]), float(y[11]), float(y[12])
         plate = m.support_compliance_m_per_n > 0.0
@@ -286,13 +327,14 @@ class _Dynamics:
             y[14] if plate else 0.0,
             (-force[2] - y[13] / m.support_compliance_m_per_n) / m.support_mass_kg
             if plate else 0.0,
+            *s_rate,
         ])  # fmt: skip
 
     def outputs(self, y: np.ndarray) -> tuple[tuple, tuple, float]:
         """(accelerometer: specific force at its seismic mass in the body frame (g), contact
         force (world, N), mechanical energy (J))."""
         m = self.m
-        force, torque_b, rot, d = self.contact(y)
+        force, torque_b, rot, d, _ = self.contact(y)
         w = (float(y[10]), float(y[11]), float(y[12]))
         alpha = self._angular_acceleration(y, torque_b)
         r = self.accel_b
@@ -308,6 +350,7 @@ class _Dynamics:
             + 0.5 * (i[0] * w[0] ** 2 + i[1] * w[1] ** 2 + i[2] * w[2] ** 2)
             + m.mass_kg * GRAVITY_M_PER_S2 * float(y[2])
             + m.stiffness_n_per_m_n * d ** (m.exponent + 1.0) / (m.exponent + 1.0)
+            + 0.5 * m.tangential_stiffness_n_per_m(d)[0] * float(y[15] ** 2 + y[16] ** 2)
         )
         if m.support_compliance_m_per_n > 0.0:
             energy += 0.5 * m.support_mass_kg * float(y[14]) ** 2
@@ -333,7 +376,7 @@ def simulate_sphere(model: SphereModel, conditions: DropConditions) -> SphereDro
     x0 = np.array([0.0, 0.0, conditions.gap_m + model.radius_m]) - rot0 @ np.array(dyn.centre_b)
     w0 = np.asarray(conditions.angular_velocity_rad_per_s, dtype=float)
     y0 = np.concatenate(
-        [x0, [0.0, 0.0, -conditions.speed_m_per_s], q0, rot0.T @ w0, [0.0, 0.0]]
+        [x0, [0.0, 0.0, -conditions.speed_m_per_s], q0, rot0.T @ w0, [0.0, 0.0, 0.0, 0.0]]
     )
 
     def separation(t: float, y: np.ndarray) -> float:
