@@ -11,8 +11,9 @@ runs, for each generator and pre-trigger (default: both generators, 5 ms and 1 m
   plus the model's change (``headform_lab.loop.pairing``), with the full effect library
   (every effect, the declared pairs, the set-up variants) on the default 14 x 2 mesh.
 
-Generators: ``sphere`` (``headform_lab.independent``: a rigid sphere on a Hunt-Crossley contact,
-another model form; its vertical drops do not slip, so friction leaves no trace in them) and
+Generators: ``sphere`` (``headform_lab.independent``: a rigid sphere on a Hunt-Crossley contact
+with a sheared skin layer, another model form; its vertical drops do not slip, so friction
+leaves no trace in them) and
 ``other_law`` (``headform_lab.other_law``: the FE skin with version 2's linear Prony branch and
 the seed's bulk modulus on the converged 28 x 4 mesh). It writes ``study.json`` after every
 set (a failure is kept as an entry), ``study.md`` and ``errors.png`` (peak error before and

@@ -452,7 +452,7 @@ def write_independent_dataset(
     shown = values if values is not None else INDEPENDENT_EFFECTS.get(hidden or "", {})
     (folder / "README.md").write_text(
         "Independent data set (headform_lab.independent: a rigid sphere on a Hunt-Crossley "
-        "contact, not the FE solver), not a measurement.\n\n"
+        "contact with a sheared skin layer, not the FE solver), not a measurement.\n\n"
         f"Hidden effect: {hidden or 'none (noise only)'} {json.dumps(shown)}\n"
         f"Generator settings: {json.dumps(dict(kwargs), default=str)}\n",
         encoding="utf-8",

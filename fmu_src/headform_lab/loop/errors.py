@@ -112,7 +112,8 @@ def peak_note(before: dict[str, float | None], after: dict[str, float | None]) -
     """The report's sentence when the decision's prediction misses the resultant's peak by more
     than the base model did (by :data:`PEAK_WORSENED_PCT` points): the effect's fitted values
     trade the peak for the rest of the records (a response of the data the effect's model form
-    does not have, the sphere's rolling friction under a misalignment); empty otherwise."""
+    does not have: a rigid ball's slipping friction under a misalignment's spin, 68 g lateral
+    where the FE skin shears at 12 g, traded 1.1 % of peak); empty otherwise."""
     b, a = before.get("peak_pct"), after.get("peak_pct")
     if a is None or b is None or a <= b + PEAK_WORSENED_PCT:
         return ""
