@@ -115,7 +115,7 @@ class SphereModel:
     damping_s_per_m: float = CONTACT_DAMPING_S_PER_M
     friction_coefficient: float = 0.41
     skin_shear_modulus_pa: float = 1.12e6
-    """G of the skin layer, its tangential stiffness (:meth:`tangential_stiffness_n_per_m`)."""
+    """G of the skin layer, its tangential stiffness (:meth:`shear_layer`)."""
     skin_viscosity_pa_s: float = 1.189e4
     """eta of the skin layer in shear, its tangential damping: the viscoelastic branch's G1 tau
     (its dashpot limit, as for the normal damping)."""
@@ -151,10 +151,11 @@ class SphereModel:
                                         f"< radius_m {self.radius_m}")  # fmt: skip
         return self
 
-    def tangential_stiffness_n_per_m(self, overlap_m: float) -> tuple[float, float, float]:
-        """(k_t, dk_t / dd, c_t) of the skin layer sheared over the contact patch at overlap d:
-        the patch of a sphere cut by the plate, area A = pi (2 R d - d^2), over the skin's
-        thickness h, k_t = G A / h and its dashpot c_t = eta A / h."""
+    def shear_layer(self, overlap_m: float) -> tuple[float, float, float]:
+        """(k_t (N/m), dk_t / dd (N/m^2), c_t (N s/m)) of the skin layer sheared over the
+        contact patch at overlap d: the patch of a sphere cut by the plate, area
+        A = pi (2 R d - d^2), over the skin's thickness h, k_t = G A / h and its dashpot
+        c_t = eta A / h."""
         per_area = math.pi / self.skin_thickness_m
         r, d = self.radius_m, overlap_m
         area, d_area = 2.0 * r * d - d * d, 2.0 * r - 2.0 * d
@@ -294,7 +295,7 @@ class _Dynamics:
             force = (0.0, 0.0, fn)
             return force, _mul_t(rot, _cross(arm, force)), rot, d, (0.0, 0.0)
         s_x, s_y = float(y[15]), float(y[16])
-        k_t, dk_t, c_t = m.tangential_stiffness_n_per_m(d)
+        k_t, dk_t, c_t = m.shear_layer(d)
         creep = math.sqrt(slip_x * slip_x + slip_y * slip_y + FRICTION_SLIP_M_PER_S**2) / (
             m.friction_coefficient * fn + FRICTION_FORCE_FLOOR_N
         )
@@ -350,7 +351,7 @@ class _Dynamics:
             + 0.5 * (i[0] * w[0] ** 2 + i[1] * w[1] ** 2 + i[2] * w[2] ** 2)
             + m.mass_kg * GRAVITY_M_PER_S2 * float(y[2])
             + m.stiffness_n_per_m_n * d ** (m.exponent + 1.0) / (m.exponent + 1.0)
-            + 0.5 * m.tangential_stiffness_n_per_m(d)[0] * float(y[15] ** 2 + y[16] ** 2)
+            + 0.5 * m.shear_layer(d)[0] * float(y[15] ** 2 + y[16] ** 2)
         )
         if m.support_compliance_m_per_n > 0.0:
             energy += 0.5 * m.support_mass_kg * float(y[14]) ** 2
