@@ -101,6 +101,11 @@ STANDARD_TESTS: tuple[SyntheticTest, ...] = (
 """The laboratory series of issue 11: the seed's four adult heights and the child at 376 mm."""
 
 
+_ADULT = HeadformParams()
+"""The adult preset, whose skin the layer's defaults are (:func:`sphere_from_params` sets them
+from any headform's parameters)."""
+
+
 @dataclass(frozen=True)
 class SphereModel:
     """The generator's constants (SI). Offsets are body-frame, from the sphere centre."""
@@ -113,13 +118,13 @@ class SphereModel:
     stiffness_n_per_m_n: float = CONTACT_STIFFNESS_N_PER_M_N
     exponent: float = CONTACT_EXPONENT
     damping_s_per_m: float = CONTACT_DAMPING_S_PER_M
-    friction_coefficient: float = 0.41
-    skin_shear_modulus_pa: float = 1.12e6
+    friction_coefficient: float = _ADULT.friction_coefficient
+    skin_shear_modulus_pa: float = _ADULT.skin_shear_modulus_pa
     """G of the skin layer, its tangential stiffness (:meth:`shear_layer`)."""
-    skin_viscosity_pa_s: float = 1.189e4
+    skin_viscosity_pa_s: float = _ADULT.skin_relaxation_modulus_pa * _ADULT.skin_relaxation_time_s
     """eta of the skin layer in shear, its tangential damping: the viscoelastic branch's G1 tau
     (its dashpot limit, as for the normal damping)."""
-    skin_thickness_m: float = 0.014
+    skin_thickness_m: float = 0.5 * (_ADULT.diameter_m - _ADULT.core_diameter_m)
     support_compliance_m_per_n: float = 0.0
     """0 = a rigid plate."""
     support_mass_kg: float = 5.0
